@@ -96,16 +96,23 @@ def load(data_dir):
     return tasks
 
 
-def plain_torch_loop(tasks, seed, validation_fraction=0.2, standardise_targets=True):
+def plain_torch_loop(tasks, seed, validation_fraction=0.2, standardise_targets=True,
+                     replay=False):
     """The same network and windows as strategy "none", trained with a hand-written loop.
 
     Mirrors what the estimator does per task (standardisation with the first task's
-    training statistics, the same time-ordered train/validation split, a new SGD
-    optimiser per task, one validation pass per epoch) without skorch, early stopping or
-    anything else. ``standardise_targets=False`` trains on the hip angle in degrees (a
-    diagnostic: the estimator always standardises, and SGD with a fixed ``lr`` takes
-    much larger steps on a loss in degrees²). Returns the training seconds and the
-    stage x task test R² matrix.
+    training statistics, the same time-ordered train/validation split, a new optimiser
+    per task, one validation pass per epoch, one head per task or one shared head as
+    ``SETUP["head"]`` says) without skorch, early stopping or anything else.
+    ``standardise_targets=False`` trains on the hip angle in degrees (a diagnostic: the
+    estimator always standardises, and SGD with a fixed ``lr`` takes much larger steps
+    on a loss in degrees²). ``replay=True`` is a hand-written experience replay that
+    trains on the same number of samples as strategy "replay": each earlier task
+    contributes ``rehearsal_size // n_earlier`` windows drawn at random from its
+    rehearsal pool (``SETUP["rehearsal_pool"]``), concatenated with the task's windows
+    and shuffled, so the time ratio against it is the estimator's overhead alone.
+    Returns the training seconds, the stage x task test R² matrix and where the loss
+    first became non-finite (or None).
     """
     torch.manual_seed(seed)
     window = SETUP["window"]
@@ -120,19 +127,37 @@ def plain_torch_loop(tasks, seed, validation_fraction=0.2, standardise_targets=T
         xs = ((X - x_mean) / x_std).astype(np.float32)
         return torch.as_tensor(xs[causal_window_indices(len(xs), window)])
 
-    net = MultiTaskNet(TCNBackbone(12, window, **SETUP["backbone_params"]), 1, 32)
+    shared = SETUP.get("head", "task") == "shared"
+    net = MultiTaskNet(TCNBackbone(12, window, **SETUP["backbone_params"]), 1, 32,
+                       shared_head=shared)
     seconds = 0.0
     R = np.full((len(tasks), len(tasks)), np.nan)
     diverged = None
+    pools = []
+    rng = np.random.default_rng(seed)
     for index, (X, y, _, _) in enumerate(tasks.values()):
         net.add_task()
+        head_of = 0 if shared else index
         n_fit = len(X) - max(1, round(validation_fraction * len(X)))
         w = windows(X)
         t = torch.as_tensor(((y - y_mean) / y_std).astype(np.float32))[:, None]
         w_fit, t_fit, w_val, t_val = w[:n_fit], t[:n_fit], w[n_fit:], t[n_fit:]
-        task_fit = torch.full((len(w_fit),), index)
-        task_val = torch.full((len(w_val),), index)
-        optimizer = torch.optim.SGD(net.parameters(), lr=SETUP["lr"], momentum=SETUP["momentum"])
+        task_fit = torch.full((len(w_fit),), head_of)
+        task_val = torch.full((len(w_val),), head_of)
+        if replay and pools:
+            share = SETUP["rehearsal_size"] // len(pools)
+            drawn = [(pw[rows], pt[rows], torch.full((len(rows),), head))
+                     for pw, pt, head in pools
+                     for rows in [torch.as_tensor(rng.permutation(len(pw))[:share])]]
+            w_fit = torch.cat([w_fit, *(d[0] for d in drawn)])
+            t_fit = torch.cat([t_fit, *(d[1] for d in drawn)])
+            task_fit = torch.cat([task_fit, *(d[2] for d in drawn)])
+        pool_start = 0 if SETUP.get("rehearsal_pool") == "all" else n_fit
+        pools.append((w[pool_start:], t[pool_start:], head_of))
+        optimizer = (
+            torch.optim.Adam(net.parameters(), lr=SETUP["lr"]) if SETUP["optimizer"] == "adam"
+            else torch.optim.SGD(net.parameters(), lr=SETUP["lr"], momentum=SETUP["momentum"])
+        )
         start = time.perf_counter()
         for _ in range(SETUP["max_epochs"]):
             net.train()
@@ -149,7 +174,7 @@ def plain_torch_loop(tasks, seed, validation_fraction=0.2, standardise_targets=T
         seconds += time.perf_counter() - start
         with torch.no_grad():
             for j, (_, _, X_te, y_te) in enumerate(tasks.values()):
-                head = min(j, index)
+                head = 0 if shared else min(j, index)
                 pred = net(windows(X_te), torch.full((len(X_te),), head)).numpy().ravel()
                 R[index, j] = r2(y_te, pred * y_std + y_mean) if np.isfinite(pred).all() \
                     else np.nan
@@ -228,6 +253,8 @@ def main(argv=None):
     parser.add_argument("--lr", type=float, default=SETUP["lr"])
     parser.add_argument("--rehearsal-pool", choices=["validation", "all"], default="validation",
                         help="which steps the reservoir samples (estimator default: validation)")
+    parser.add_argument("--head", choices=["task", "shared"], default="task",
+                        help="one head per task (estimator default) or one shared head")
     parser.add_argument("--validation-fraction", type=float, default=0.2,
                         help="the estimators' validation_fraction (their default 0.2)")
     parser.add_argument("--strategy-params", type=json.loads, default={},
@@ -250,7 +277,7 @@ def main(argv=None):
     torch.set_num_threads(args.threads)
     SETUP.update(optimizer=args.optimizer, lr=args.lr,
                  validation_fraction=args.validation_fraction,
-                 rehearsal_pool=args.rehearsal_pool)
+                 rehearsal_pool=args.rehearsal_pool, head=args.head)
     args.out.mkdir(parents=True, exist_ok=True)
     wanted = args.strategies.split(",")
     tasks = load(args.data)
@@ -281,9 +308,11 @@ def main(argv=None):
         print(f"{name:12s} mean R² {rec['mean_r2']:.3f} worst {rec['worst_r2']:.3f} "
               f"FR {rec['mean_fr']:.3f} train {rec['train_seconds']:.1f} s", flush=True)
     plain = {}
-    for key, standardise in (("standardised", True), ("degrees", False))[: 2 * args.plain]:
+    variants = (("standardised", True, False), ("degrees", False, False),
+                ("standardised, replay", True, True))
+    for key, standardise, replay in variants[: 3 * args.plain]:
         seconds, R, diverged = plain_torch_loop(tasks, args.seed, args.validation_fraction,
-                                                standardise_targets=standardise)
+                                                standardise_targets=standardise, replay=replay)
         plain[key] = {"train_seconds": seconds, "r2_matrix": R.tolist(), "diverged": diverged,
                       "final_r2": R[-1].tolist(), "mean_r2": float(R[-1].mean()),
                       "first_task_r2_after_each_stage": R[:, 0].tolist()}
@@ -359,11 +388,21 @@ def report(out):
                                           "Avalanche note"])
     gem = [f"{r['gem_projected_steps'][0]} of {r['gem_projected_steps'][1]} ({n})"
            for n, r in {**done, **out["sensitivity"]}.items() if "gem_projected_steps" in r]
+    plain_replay = out["plain_torch_loop"].get("standardised, replay")
+    ours_replay = done.get("replay")
+    like_for_like = (
+        f"Like for like, strategy replay took {ours_replay['train_seconds']:.1f} s against "
+        f"{plain_replay['train_seconds']:.1f} s for a hand-written replay loop on the same "
+        f"number of samples: {ours_replay['train_seconds'] / plain_replay['train_seconds']:.2f}x "
+        "(the estimator's overhead alone; the ratio to the plain loop without rehearsal "
+        "mostly counts the extra rehearsal samples per epoch)."
+        if plain_replay and ours_replay else ""
+    )
     setup = out["setup"]
     machine = out["machine"]
     return f"""# Strategies on EPIC OA08, five speeds in sequence (generated by `run.py`)
 
-Hip angle from {setup['inputs']}; speeds {', '.join(speeds)} m/s learned in that order; causal windows of {setup['window']}; the first {setup['train_fraction']:.0%} of each speed for training (the estimator keeps its last {setup['validation_fraction']:.0%} for early stopping; rehearsal pool: {setup.get('rehearsal_pool', 'validation')} steps), the last 20 % for testing; TCN 3 blocks × 32 channels; {setup['optimizer'].upper()} lr {setup['lr']:g} (momentum {setup['momentum']} for SGD), batch {setup['batch_size']}, {setup['max_epochs']} epochs per task; rehearsal budget {setup['rehearsal_size']}; seed {setup['seed']}; {setup['torch_threads']} torch thread(s); code {machine['revision']}{' (' + machine['note'] + ')' if machine.get('note') else ''}, torch {machine['torch']}. Every strategy with its default hyper-parameters (see `results.json`). See `README.md` for what the numbers say.
+Hip angle from {setup['inputs']}; speeds {', '.join(speeds)} m/s learned in that order; causal windows of {setup['window']}; the first {setup['train_fraction']:.0%} of each speed for training (the estimator keeps its last {setup['validation_fraction']:.0%} for early stopping; rehearsal pool: {setup.get('rehearsal_pool', 'validation')} steps; {setup.get('head', 'task')} head{'s' if setup.get('head', 'task') == 'task' else ''}), the last 20 % for testing; TCN 3 blocks × 32 channels; {setup['optimizer'].upper()} lr {setup['lr']:g} (momentum {setup['momentum']} for SGD), batch {setup['batch_size']}, {setup['max_epochs']} epochs per task; rehearsal budget {setup['rehearsal_size']}; seed {setup['seed']}; {setup['torch_threads']} torch thread(s); code {machine['revision']}{' (' + machine['note'] + ')' if machine.get('note') else ''}, torch {machine['torch']}. Every strategy with its default hyper-parameters (see `results.json`). See `README.md` for what the numbers say.
 
 ## Per-task test R² after the last task, forgetting and time
 
@@ -374,6 +413,7 @@ a hand-written torch loop training the same network on the same windows with no 
 ({plain['train_seconds']:.1f} s). FR and BWT come from the RMSE matrix (Dey et al.,
 appendix): FR(t) = (ε_T(t) − ε_t(t)) / ε_t(t), lower is better; BWT(t) = mean over j < t of
 ε_j(j) − ε_t(j), higher is better. Steps GEM projected: {'; '.join(gem) or '–'}.
+{like_for_like}
 
 ## Forgetting ratio per task
 

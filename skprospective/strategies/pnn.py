@@ -1,5 +1,7 @@
 """Progressive neural networks (Rusu et al., 2016): a frozen column per learned task."""
 
+import warnings
+
 from ..nn.pnn import LATERALS, ProgressiveColumns
 from .base import Strategy
 
@@ -22,7 +24,7 @@ class PNN(Strategy):
     - Learning a *seen* task again trains only its own column and head; later columns
       read that column through their laterals, so later tasks can drift.
     - With ``head="shared"`` the single head stays trainable (it serves every task), so
-      old tasks can drift through it.
+      old tasks can drift through it; a ``UserWarning`` says so from the second task on.
     - :meth:`~skprospective.TaskIncrementalRegressor.fit` (joint learning) builds one
       column per task and trains all of them together.
 
@@ -60,6 +62,12 @@ class PNN(Strategy):
 
     def begin_task(self, module, task, generator):
         module.backbone.freeze_except(task.index)
+        if module.shared_head and task.index > 0:
+            warnings.warn(
+                "strategy='pnn' with head='shared': the shared head keeps training, so "
+                "earlier tasks can forget through it; head='task' keeps them frozen.",
+                UserWarning, stacklevel=2,
+            )
         if not module.shared_head:
             for i, head in enumerate(module.heads):
                 head.requires_grad_(i == task.index)

@@ -134,3 +134,13 @@ def test_frozen_columns_stay_in_eval_mode():
 def test_invalid_lateral_is_refused():
     with pytest.raises(ValueError):
         PNN(lateral="diagonal")
+
+
+def test_a_shared_head_warns_that_old_tasks_can_forget_through_it(gait3):
+    est = learn(TaskIncrementalRegressor(strategy="pnn", head="shared", **FAST), gait3,
+                n_tasks=1)
+    heads = [_snapshot(h) for h in est.module_.heads]
+    with pytest.warns(UserWarning, match="shared head keeps training"):
+        learn(est, gait3, n_tasks=2, start=1)
+    # the warning is true: the one head serving the first task has moved
+    assert any(not torch.equal(p, heads[0][n]) for n, p in est.module_.heads[0].named_parameters())
