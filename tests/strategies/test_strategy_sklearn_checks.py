@@ -1,4 +1,4 @@
-"""scikit-learn's estimator checks for every new strategy, with the core's expected failures."""
+"""scikit-learn's estimator checks for every strategy and backbone, with the core's expected failures."""
 
 import pytest
 from sklearn.utils.estimator_checks import parametrize_with_checks
@@ -15,9 +15,20 @@ EXPECTED_FAILURES = {
     "check_regressors_train": "few epochs (fast test parameters) on random data",
 }
 
+#: The core test checks the default strategy (replay) and prospective on the TCN; here
+#: every other strategy, and every other backbone (small, to keep the checks fast).
+OTHER_STRATEGIES = ("none", "ewc", "si", "gem", "pnn", "noise", "matched_noise")
+OTHER_BACKBONES = {
+    "lstm": {"hidden_size": 8},
+    "transformer": {"d_model": 8, "nhead": 2, "dim_feedforward": 16},
+    "mlp": {"hidden": 16, "out_features": 8},
+    "linear": {"out_features": 8},
+}
 ESTIMATORS = [
-    TaskIncrementalRegressor(strategy=name, **FAST)
-    for name in ("ewc", "si", "gem", "pnn", "noise")
+    TaskIncrementalRegressor(strategy=name, **FAST) for name in OTHER_STRATEGIES
+] + [
+    TaskIncrementalRegressor(backbone=name, backbone_params=params, **FAST)
+    for name, params in OTHER_BACKBONES.items()
 ]
 
 
@@ -34,5 +45,16 @@ def test_regressors_train_passes_with_a_real_budget(strategy):
     check_regressors_train(
         "TaskIncrementalRegressor",
         TaskIncrementalRegressor(strategy=strategy, window=1, max_epochs=10, batch_size=32,
+                                 random_state=0),
+    )
+
+
+@pytest.mark.parametrize("backbone", sorted(OTHER_BACKBONES))
+def test_regressors_train_passes_with_a_real_budget_for_every_backbone(backbone):
+    from sklearn.utils.estimator_checks import check_regressors_train
+
+    check_regressors_train(
+        "TaskIncrementalRegressor",
+        TaskIncrementalRegressor(backbone=backbone, window=1, max_epochs=10, batch_size=32,
                                  random_state=0),
     )
