@@ -63,12 +63,16 @@ class DecodedCommand:
         Whether the frame's checksum matches its payload.
     signals : dict
         Every signal of the message as decoded by cantools.
+    joint_valid : ndarray of shape (n_signals,), dtype=bool
+        Per command signal, whether its valid flag is set (True for a signal
+        without a flag in the DBC).
     """
 
     values: np.ndarray
     counter: int
     checksum_ok: bool
     signals: dict
+    joint_valid: np.ndarray
 
 
 class JointCommandCodec:
@@ -98,6 +102,14 @@ class JointCommandCodec:
     constants : dict or None, default=None
         Fixed values for the message's other signals; signals in neither
         ``signals`` nor ``constants`` get their DBC initial value, or 0.
+    valid_flags : "auto", dict or None, default="auto"
+        Per-joint valid flags: a mapping from a command signal to a one-bit
+        signal that :meth:`encode` sets to 1 when that signal is sent. Every
+        flag of a signal that is *not* sent stays 0, so a device can tell
+        "not commanded" from a 0° set-point. ``"auto"`` pairs each
+        ``<Joint>Angle`` signal of the message with ``<Joint>Valid`` where
+        the DBC has one (the default DBC: ``KneeValid``, ``AnkleValid``);
+        ``None`` uses no flags.
 
     Attributes
     ----------
@@ -107,6 +119,8 @@ class JointCommandCodec:
         DBC range of each command signal (physical units).
     resolution : ndarray of shape (n_signals,)
         Scale of each command signal (0.01 deg in the default DBC).
+    valid_flags : dict of str to str
+        Flag signal of every flagged signal of the message (sent or not).
     counter_modulo : int
         Number of distinct counter values (256 in the default DBC).
 
@@ -118,23 +132,28 @@ class JointCommandCodec:
     >>> decoded = codec.decode(data)
     >>> decoded.values, decoded.counter, decoded.checksum_ok
     (array([12.34]), 7, True)
+    >>> decoded.signals["AnkleValid"], decoded.signals["KneeValid"]  # the knee is not commanded
+    (1, 0)
     """
 
     def __init__(self, dbc=None, message="JointPositionCommand", signals=None, *,
-                 counter="Counter", checksum="Checksum", constants=None):
+                 counter="Counter", checksum="Checksum", constants=None, valid_flags="auto"):
         db = cantools.database.load_file(str(DEFAULT_DBC if dbc is None else dbc))
         self.message = db.get_message_by_name(message)
         by_name = {s.name: s for s in self.message.signals}
+        self.valid_flags = _valid_flags(valid_flags, by_name)
         special = {counter, checksum} - {None}
         for name in special | set(signals or ()) | set(constants or {}):
             if name not in by_name:
                 raise ValueError(f"Signal {name!r} is not in message {message!r}; "
                                  f"it has {sorted(by_name)}.")
+        flags = set(self.valid_flags.values())
         if signals is None:
-            signals = [name for name in by_name if name not in special]
+            signals = [name for name in by_name if name not in special | flags]
         self.signals = tuple(signals)
-        if not self.signals or special & set(self.signals):
-            raise ValueError("signals must be a non-empty list without the counter/checksum.")
+        if not self.signals or (special | flags) & set(self.signals):
+            raise ValueError("signals must be a non-empty list without the counter/checksum "
+                             "and valid flags.")
         self.counter = counter
         self.checksum = checksum
         command = [by_name[name] for name in self.signals]
@@ -143,7 +162,10 @@ class JointCommandCodec:
         self.resolution = np.array([float(s.scale) for s in command])
 
         self._template = {name: _default_value(sig) for name, sig in by_name.items()}
+        self._template.update({flag: 0 for flag in flags})
         self._template.update(constants or {})
+        self._template.update({self.valid_flags[name]: 1 for name in self.signals
+                               if name in self.valid_flags})
         self.counter_modulo = 1
         if counter is not None:
             sig = by_name[counter]
@@ -228,7 +250,29 @@ class JointCommandCodec:
         values = np.array([float(signals[name]) for name in self.signals])
         counter = int(signals[self.counter]) if self.counter is not None else 0
         ok = True if self.checksum is None else self._crc(data) == data[self._checksum_byte]
-        return DecodedCommand(values=values, counter=counter, checksum_ok=ok, signals=signals)
+        joint_valid = np.array([int(signals[self.valid_flags[name]]) == 1
+                                if name in self.valid_flags else True for name in self.signals])
+        return DecodedCommand(values=values, counter=counter, checksum_ok=ok, signals=signals,
+                              joint_valid=joint_valid)
+
+
+def _valid_flags(spec, by_name):
+    """Command signal -> its one-bit valid flag, checked against the message."""
+    if spec is None:
+        return {}
+    if isinstance(spec, str):
+        if spec != "auto":
+            raise ValueError(f'valid_flags must be "auto", a dict or None, got {spec!r}.')
+        spec = {name: name[: -len("Angle")] + "Valid" for name in by_name
+                if name.endswith("Angle") and name[: -len("Angle")] + "Valid" in by_name}
+    for name, flag in spec.items():
+        for signal in (name, flag):
+            if signal not in by_name:
+                raise ValueError(f"Valid-flag signal {signal!r} is not in the message.")
+        sig = by_name[flag]
+        if sig.length != 1 or sig.is_signed or sig.scale != 1 or sig.offset != 0:
+            raise ValueError(f"Valid flag {flag!r} must be one unsigned bit.")
+    return dict(spec)
 
 
 def _bound(value, signal, low):

@@ -72,8 +72,9 @@ class CANExporter:
     send_timeout : float or None, default=0.001
         Seconds :meth:`can.BusABC.send` may block; ``None`` blocks forever
         (not advisable in a control loop).
-    counter, checksum, constants
-        Passed to :class:`JointCommandCodec`.
+    counter, checksum, constants, valid_flags
+        Passed to :class:`JointCommandCodec` (by default the sent joints'
+        valid flags are 1 and every other joint's are 0).
     **bus_kwargs
         Extra keyword arguments for :class:`can.Bus` (e.g. ``bitrate``).
 
@@ -97,9 +98,10 @@ class CANExporter:
     def __init__(self, dbc=None, message="JointPositionCommand", signals=None, *,
                  channel="skprospective", interface="virtual", bus=None, log_file=None,
                  send_timeout=0.001, counter="Counter", checksum="Checksum", constants=None,
-                 **bus_kwargs):
+                 valid_flags="auto", **bus_kwargs):
         self.codec = JointCommandCodec(dbc, message, signals, counter=counter,
-                                       checksum=checksum, constants=constants)
+                                       checksum=checksum, constants=constants,
+                                       valid_flags=valid_flags)
         self.send_timeout = send_timeout
         self._owns_bus = bus is None
         self.bus = can.Bus(channel=channel, interface=interface, **bus_kwargs) if bus is None else bus

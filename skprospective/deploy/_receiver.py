@@ -24,6 +24,10 @@ class ReceivedCommand:
         The counter is the previous one + 1 (always true for the first frame).
     timestamp : float
         Bus timestamp of the frame.
+    joint_valid : ndarray of shape (n_signals,), dtype=bool
+        Per signal, whether the sender flagged it as commanded (its DBC valid
+        flag is 1; True for a signal without a flag). A device acts on a joint
+        only if the frame is :attr:`valid` and the joint's flag is set.
     """
 
     values: np.ndarray
@@ -31,6 +35,7 @@ class ReceivedCommand:
     checksum_ok: bool
     counter_ok: bool
     timestamp: float
+    joint_valid: np.ndarray
 
     @property
     def valid(self):
@@ -47,8 +52,9 @@ class CANReceiver:
 
     Parameters
     ----------
-    dbc, message, signals, counter, checksum
-        As for :class:`CANExporter`; use the same values on both sides.
+    dbc, message, signals, counter, checksum, valid_flags
+        As for :class:`CANExporter` (``valid_flags`` as for
+        :class:`JointCommandCodec`); use the same values on both sides.
     channel : str or int, default="skprospective"
     interface : str, default="virtual"
     bus : can.BusABC or None, default=None
@@ -63,8 +69,9 @@ class CANReceiver:
 
     def __init__(self, dbc=None, message="JointPositionCommand", signals=None, *,
                  channel="skprospective", interface="virtual", bus=None, counter="Counter",
-                 checksum="Checksum", **bus_kwargs):
-        self.codec = JointCommandCodec(dbc, message, signals, counter=counter, checksum=checksum)
+                 checksum="Checksum", valid_flags="auto", **bus_kwargs):
+        self.codec = JointCommandCodec(dbc, message, signals, counter=counter, checksum=checksum,
+                                       valid_flags=valid_flags)
         msg = self.codec.message
         mask = 0x1FFFFFFF if msg.is_extended_frame else 0x7FF
         self._owns_bus = bus is None
@@ -107,7 +114,7 @@ class CANReceiver:
                 self.lost_frames += (decoded.counter - expected) % self.codec.counter_modulo
         self._previous = decoded.counter
         return ReceivedCommand(decoded.values, decoded.counter, decoded.checksum_ok,
-                               counter_ok, timestamp)
+                               counter_ok, timestamp, decoded.joint_valid)
 
     def receive_all(self, timeout=0.1):
         """Every frame until none arrives for ``timeout`` seconds.

@@ -57,7 +57,45 @@ def test_unused_signals_are_sent_as_zero_or_constants():
     codec = JointCommandCodec(signals=["AnkleAngle"])
     assert codec.decode(codec.encode([3.0])).signals["KneeAngle"] == 0
     codec = JointCommandCodec(signals=["AnkleAngle"], constants={"KneeAngle": 12.5})
-    assert codec.decode(codec.encode([3.0])).signals["KneeAngle"] == 12.5
+    decoded = codec.decode(codec.encode([3.0]))
+    assert decoded.signals["KneeAngle"] == 12.5
+    assert decoded.signals["KneeValid"] == 0  # a constant is not a command
+
+
+def test_default_dbc_has_a_one_bit_valid_flag_per_joint():
+    msg = cantools.database.load_file(str(DEFAULT_DBC)).get_message_by_name(
+        "JointPositionCommand")
+    flags = {s.name: s for s in msg.signals if s.name.endswith("Valid")}
+    assert set(flags) == {"KneeValid", "AnkleValid"}
+    assert all(f.length == 1 and not f.is_signed for f in flags.values())
+    assert JointCommandCodec().valid_flags == {"KneeAngle": "KneeValid",
+                                               "AnkleAngle": "AnkleValid"}
+
+
+@pytest.mark.parametrize("sent", [["KneeAngle", "AnkleAngle"], ["KneeAngle"], ["AnkleAngle"]])
+def test_valid_flags_say_which_joints_are_commanded(sent):
+    data = JointCommandCodec(signals=sent).encode(np.zeros(len(sent)), counter=3)
+    device = JointCommandCodec()  # the device reads both joints
+    decoded = device.decode(data)
+    assert decoded.checksum_ok
+    expected = [name in sent for name in device.signals]
+    np.testing.assert_array_equal(decoded.joint_valid, expected)
+    assert [decoded.signals[f"{n[:-5]}Valid"] for n in device.signals] == [int(e) for e in expected]
+
+
+def test_documented_example_frame():
+    # docs/deployment.md: knee 12.34 deg, ankle -5.00 deg, counter 7
+    assert JointCommandCodec().encode([12.34, -5.0], counter=7).hex(" ") == \
+        "d2 04 0c fe 03 00 07 55"
+
+
+def test_valid_flags_can_be_turned_off_or_named():
+    codec = JointCommandCodec(signals=["AnkleAngle"], valid_flags=None)
+    decoded = codec.decode(codec.encode([1.0]))
+    assert codec.valid_flags == {} and decoded.joint_valid.tolist() == [True]
+    assert decoded.signals["AnkleValid"] == 0  # an unmapped flag is left at 0
+    codec = JointCommandCodec(signals=["AnkleAngle"], valid_flags={"AnkleAngle": "KneeValid"})
+    assert codec.decode(codec.encode([1.0])).signals["KneeValid"] == 1
 
 
 def test_configuration_errors():
@@ -69,6 +107,14 @@ def test_configuration_errors():
         JointCommandCodec(signals=["AnkleAngle"], checksum="KneeAngle")
     with pytest.raises(ValueError, match="Expected 2 value"):
         JointCommandCodec().encode([1.0])
+    with pytest.raises(ValueError, match="valid flags"):
+        JointCommandCodec(signals=["AnkleAngle", "AnkleValid"])
+    with pytest.raises(ValueError, match='"auto", a dict or None'):
+        JointCommandCodec(valid_flags="yes")
+    with pytest.raises(ValueError, match="not in the message"):
+        JointCommandCodec(valid_flags={"AnkleAngle": "AnkleOk"})
+    with pytest.raises(ValueError, match="one unsigned bit"):
+        JointCommandCodec(signals=["AnkleAngle"], valid_flags={"AnkleAngle": "KneeAngle"})
 
 
 def test_other_dbc_without_counter_or_checksum(tmp_path):

@@ -25,6 +25,17 @@ def test_frames_reach_a_receiver_and_the_log(channel, tmp_path, suffix):
                                                   for k, c in enumerate(commands[:3])]
 
 
+def test_a_device_reading_both_joints_sees_an_ankle_only_controller_as_such(channel):
+    with CANReceiver(channel=channel) as device:  # reads knee and ankle
+        with CANExporter(signals=["AnkleAngle"], channel=channel) as tx:
+            assert tx.send([-4.5])
+        (frame,) = device.receive_all(timeout=0.2)
+    assert frame.valid
+    np.testing.assert_allclose(frame.values, [0.0, -4.5])
+    # KneeAngle is 0 on the wire, but flagged as not commanded: the device must not act on it
+    assert frame.joint_valid.tolist() == [False, True]
+
+
 def test_bus_errors_and_timeouts_are_counted_not_raised(channel, flaky_bus, tmp_path):
     log = tmp_path / "frames.blf"
     bus = flaky_bus(channel, {2: can.CanOperationError, 5: can.CanTimeoutError,
