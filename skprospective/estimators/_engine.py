@@ -56,6 +56,10 @@ class StrategyHooks(Callback):
         if self.strategy is not None:
             self.strategy.on_gradients(net.module_)
 
+    def on_epoch_end(self, net, **kwargs):
+        if self.strategy is not None:
+            self.strategy.on_epoch_end(net.module_, net.history[-1, "epoch"])
+
     def on_batch_end(self, net, batch=None, training=None, **kwargs):
         if not training:
             return
@@ -169,5 +173,10 @@ def train_module(
         **optimizer_kwargs,
     )
     net.fit(X, y)
+    stopper = dict(net.callbacks_)["early_stopping"]
+    # The same condition as skorch's EarlyStopping.on_train_end, which just restored them.
+    if (strategy is not None and stopper.best_model_weights_ is not None
+            and stopper.best_epoch_ != net.history[-1, "epoch"]):
+        strategy.on_weights_restored(module, stopper.best_epoch_)
     module.eval()
     return net.history

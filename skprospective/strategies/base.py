@@ -47,7 +47,9 @@ class Strategy:
     Subclasses override only the hooks they need. The training loop calls, in order:
     :meth:`begin_task`; per batch :meth:`penalty` (added to the loss),
     :meth:`on_gradients` (after backward) and :meth:`on_step` (after the optimiser
-    step); then :meth:`end_task`; then, for every seen task, :meth:`rehearsal`.
+    step); :meth:`on_epoch_end` after each epoch; :meth:`on_weights_restored` if early
+    stopping put back an earlier epoch's weights; then :meth:`end_task`; then, for
+    every seen task, :meth:`rehearsal`.
 
     Parameters are passed as keyword arguments (the estimator's
     ``strategy_params``); an unknown one raises ``TypeError``.
@@ -99,6 +101,16 @@ class Strategy:
 
     def on_step(self, module):
         """After each optimiser step."""
+
+    def on_epoch_end(self, module, epoch):
+        """After each training epoch of a run (``epoch`` counts from 1 in every run)."""
+
+    def on_weights_restored(self, module, epoch):
+        """Early stopping restored the weights of the end of ``epoch`` (the best one).
+
+        Strategies that accumulate something along the optimiser's path (SI) undo what
+        they gathered after that epoch, so it matches the parameters that are kept.
+        """
 
     def end_task(self, module, task, train, generator):
         """After training on ``task``; ``train`` trains a module with the project's loop."""

@@ -18,7 +18,10 @@ class SI(Strategy):
     ``Ω_i <- Ω_i + max(ω_i, 0) / (Δ_i² + ξ)``,
 
     with ``Δ_i`` the parameter's total change over the task and ``ξ`` the damping; ``ω``
-    is reset and the anchor ``θ*`` becomes the current parameters. Negative path
+    is reset and the anchor ``θ*`` becomes the current parameters. When early stopping
+    restores the best epoch's weights, ``ω`` goes back to its value at the end of that
+    epoch (:meth:`on_weights_restored`), so the path integral covers exactly the steps
+    that led to the kept parameters. Negative path
     integrals (parameters whose steps increased the loss, through SGD noise or
     momentum) are clipped at 0 so that the penalty
 
@@ -59,6 +62,7 @@ class SI(Strategy):
         self._path = {}  # running ω of the current task
         self._start = None  # θ when the current task began
         self._before = {}  # θ and task-loss gradient before the current step
+        self._epoch_paths = {}  # ω at the end of each epoch of the current run
 
     @staticmethod
     def _trainable(module):
@@ -94,6 +98,15 @@ class SI(Strategy):
             self._path[name] = contribution if path is None else path + contribution
         self._before = {}
 
+    def on_epoch_end(self, module, epoch):
+        if epoch == 1:  # a new training run
+            self._epoch_paths = {}
+        self._epoch_paths[epoch] = {n: w.clone() for n, w in self._path.items()}
+
+    def on_weights_restored(self, module, epoch):
+        self._path = self._epoch_paths[epoch]
+        self._epoch_paths = {}
+
     def end_task(self, module, task, train, generator):
         if self._start is None:
             self._start = {}
@@ -110,6 +123,7 @@ class SI(Strategy):
             n: p.detach().clone() for n, p in module.named_parameters() if n in self.omega
         }
         self._path = {}
+        self._epoch_paths = {}
         self._start = None
 
     def state_dict(self):

@@ -103,3 +103,32 @@ def test_a_large_weight_holds_the_parameters_near_the_anchor(gait3):
 def test_invalid_parameters_are_refused(params):
     with pytest.raises(ValueError):
         SI(**params)
+
+
+def _restored_epoch(history, threshold=1e-4):
+    """The epoch skorch's EarlyStopping (relative threshold) keeps: the last improvement."""
+    best, bar = None, np.inf
+    for row in history:
+        if row["valid_loss"] < bar:
+            best, bar = row["epoch"], row["valid_loss"] * (1 - threshold)
+    return best
+
+
+def test_path_integral_covers_only_the_steps_early_stopping_keeps(gait3):
+    X, y, task, sequence = gait3
+    first = task == task[0]
+    fit_args = (X[first], y[first])
+    fit_kwargs = {"task": task[0], "sequence": sequence[first]}
+    params = {**FAST, "lr": 0.02, "patience": 2}
+    long = TaskIncrementalRegressor(strategy="si", **{**params, "max_epochs": 30})
+    long.partial_fit(*fit_args, **fit_kwargs)
+    history = long.history_[0]
+    best = _restored_epoch(history)
+    assert best < len(history), "the setting must make early stopping restore an epoch"
+    short = TaskIncrementalRegressor(strategy="si", **{**params, "max_epochs": best})
+    short.partial_fit(*fit_args, **fit_kwargs)
+    for name, p in short.module_.named_parameters():
+        torch.testing.assert_close(dict(long.module_.named_parameters())[name], p)
+    assert short.strategy_.omega.keys() == long.strategy_.omega.keys()
+    for name, omega in short.strategy_.omega.items():
+        torch.testing.assert_close(long.strategy_.omega[name], omega)
