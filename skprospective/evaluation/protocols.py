@@ -52,15 +52,35 @@ class ContinualResult:
         return forgetting_ratio(self.matrices["rmse"])
 
     def to_frame(self):
-        """Tidy long table: one row per (stage, task, metric)."""
+        """Tidy long table: one row per (stage, task, metric).
+
+        Columns: ``stage`` (index), ``trained_on`` (the stage's task), ``task`` (the task
+        scored), ``metric``, ``value``, ``seen`` (whether ``task`` was learned by then)
+        and ``fit_seconds`` (the stage's training time).
+        """
         rows = []
         for metric, M in self.matrices.items():
             for i, stage in enumerate(self.tasks):
                 for j, task in enumerate(self.tasks):
                     rows.append({"stage": i, "trained_on": stage, "task": task,
                                  "metric": metric, "value": M[i, j],
-                                 "seen": j <= i})
+                                 "seen": j <= i, "fit_seconds": self.fit_seconds[i]})
         return pd.DataFrame(rows)
+
+    def summary(self):
+        """One row per task: final scores, FR, BWT and the time of its stage.
+
+        ``forgetting_ratio`` is FR(t) of the task (NaN for the last one, which nothing
+        came after), ``backward_transfer`` is BWT at the stage that learned it (NaN for
+        the first stage).
+        """
+        n = len(self.tasks)
+        frame = self.final
+        frame["forgetting_ratio"] = np.r_[self.forgetting, np.nan] if n else []
+        frame["backward_transfer"] = np.r_[np.nan, self.bwt] if n else []
+        frame["fit_seconds"] = self.fit_seconds
+        frame.index.name = "task"
+        return frame
 
 
 def _is_task_aware(estimator):
@@ -74,7 +94,62 @@ def _call(method, X, task, sequence, accepts_task):
     return method(X)
 
 
-def task_incremental(estimator, tasks):
+def split_task(X, y, sequence=None, test_size=0.2):
+    """Time-ordered train/test split of one task: the last ``test_size`` is the test set.
+
+    Parameters
+    ----------
+    X : array-like of shape (n_samples, n_features)
+    y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+    sequence : array-like of shape (n_samples,), default=None
+    test_size : float in (0, 1), default=0.2
+
+    Returns
+    -------
+    split : tuple
+        ``(X_train, y_train, X_test, y_test)``, plus ``(sequence_train, sequence_test)``
+        when ``sequence`` is given.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skprospective.evaluation import split_task
+    >>> X_tr, y_tr, X_te, y_te = split_task(np.arange(10)[:, None], np.arange(10.0))
+    >>> y_tr.tolist(), y_te.tolist()
+    ([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], [8.0, 9.0])
+    """
+    if not 0 < test_size < 1:
+        raise ValueError(f"test_size must be in (0, 1), got {test_size}.")
+    X, y = np.asarray(X), np.asarray(y)
+    if len(X) != len(y):
+        raise ValueError(f"X has {len(X)} samples but y has {len(y)}.")
+    n_train = int(round((1 - test_size) * len(X)))
+    if n_train < 1 or n_train >= len(X):
+        raise ValueError(f"A task of {len(X)} samples cannot be split with "
+                         f"test_size={test_size}: both parts need samples.")
+    parts = (X[:n_train], y[:n_train], X[n_train:], y[n_train:])
+    if sequence is None:
+        return parts
+    sequence = np.asarray(sequence)
+    if len(sequence) != len(X):
+        raise ValueError(f"sequence has {len(sequence)} entries but X has {len(X)} samples.")
+    return (*parts, sequence[:n_train], sequence[n_train:])
+
+
+def _task_parts(label, value, test_size):
+    """A task's (X_train, y_train, X_test, y_test, seq_train, seq_test)."""
+    value = tuple(value)
+    if len(value) in (2, 3):
+        value = split_task(*value, test_size=test_size)
+    if len(value) not in (4, 6):
+        raise ValueError(
+            f"Task {label!r}: expected (X, y), (X, y, sequence), (X_train, y_train, X_test, "
+            f"y_test) or that plus (sequence_train, sequence_test); got {len(value)} items."
+        )
+    return value if len(value) == 6 else (*value, None, None)
+
+
+def task_incremental(estimator, tasks, *, test_size=0.2):
     """Learn ``tasks`` in order and evaluate every task after every stage.
 
     Parameters
@@ -85,12 +160,18 @@ def task_incremental(estimator, tasks):
         it is refitted at every stage on the training data of all tasks seen so far
         (an upper-bound-style baseline that stores all data, stated as such).
     tasks : mapping of task label to tuple
-        In learning order: ``label -> (X_train, y_train, X_test, y_test)`` with an
-        optional fifth and sixth element ``sequence_train, sequence_test``.
+        In learning order. Each value is ``(X, y)`` or ``(X, y, sequence)``, split in
+        time order by :func:`split_task` (the last ``test_size`` of the task is its
+        test set), or an explicit ``(X_train, y_train, X_test, y_test)`` with an
+        optional ``sequence_train, sequence_test``.
+    test_size : float, default=0.2
+        Test fraction for tasks given unsplit.
 
     Returns
     -------
     result : ContinualResult
+        Stage x task matrices (R², RMSE, NRMSE), ``bwt``, ``forgetting``,
+        ``fit_seconds``, ``to_frame()`` and ``summary()``.
 
     Examples
     --------
@@ -107,13 +188,15 @@ def task_incremental(estimator, tasks):
     """
     estimator = clone(estimator)
     labels = list(tasks)
+    if not labels:
+        raise ValueError("tasks is empty: give at least one task.")
+    parts = {label: _task_parts(label, tasks[label], test_size) for label in labels}
     accepts_task = _is_task_aware(estimator)
     matrices = {m: np.full((len(labels), len(labels)), np.nan) for m in METRICS}
     seconds = []
     seen = []
     for i, label in enumerate(labels):
-        X_tr, y_tr, *_rest = tasks[label]
-        seq_tr = _rest[2] if len(_rest) > 2 else None
+        X_tr, y_tr, _, _, seq_tr, _ = parts[label]
         start = time.perf_counter()
         if accepts_task:
             estimator.partial_fit(X_tr, y_tr, task=label, sequence=seq_tr)
@@ -123,8 +206,7 @@ def task_incremental(estimator, tasks):
                           np.concatenate([s[1] for s in seen]))
         seconds.append(time.perf_counter() - start)
         for j, other in enumerate(labels):
-            _, _, X_te, y_te, *seqs = tasks[other]
-            seq_te = seqs[1] if len(seqs) > 1 else None
+            _, _, X_te, y_te, _, seq_te = parts[other]
             head = other if j <= i else label
             y_hat = _call(estimator.predict, X_te, head, seq_te, accepts_task)
             for metric, fn in METRICS.items():

@@ -1,0 +1,101 @@
+"""task_incremental: unsplit tasks, the summary table, bad input, and classic baselines."""
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.ensemble import RandomForestRegressor
+from sklearn.linear_model import LinearRegression
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+from sklearn.svm import SVR
+
+from skprospective import TaskIncrementalRegressor
+from skprospective.datasets import make_gait_tasks
+from skprospective.evaluation import split_task, task_incremental
+from skprospective.preprocessing import CausalWindows
+
+FAST = dict(window=8, max_epochs=2, batch_size=64, random_state=0)
+
+
+@pytest.fixture(scope="module")
+def unsplit():
+    """label -> (X, y, sequence) of three synthetic gait tasks."""
+    bunch = make_gait_tasks(n_tasks=3, n_samples=200, random_state=1)
+    X, y = bunch.data.to_numpy(), np.asarray(bunch.target, dtype=float).ravel()
+    task, seq = np.asarray(bunch.task), np.asarray(bunch.sequence)
+    return {label: (X[task == label], y[task == label], seq[task == label])
+            for label in dict.fromkeys(task)}
+
+
+def test_unsplit_tasks_are_split_in_time_order_like_split_task(unsplit):
+    est = TaskIncrementalRegressor(**FAST)
+    result = task_incremental(est, unsplit, test_size=0.25)
+    explicit = task_incremental(
+        est, {k: split_task(*v, test_size=0.25) for k, v in unsplit.items()})
+    for metric in ("r2", "rmse", "nrmse"):
+        np.testing.assert_array_equal(result.matrices[metric], explicit.matrices[metric])
+    X, y, s = next(iter(unsplit.values()))
+    X_tr, y_tr, X_te, y_te, s_tr, s_te = split_task(X, y, s, test_size=0.25)
+    assert len(y_te) == round(0.25 * len(y))
+    np.testing.assert_array_equal(np.r_[y_tr, y_te], y)  # nothing shuffled or lost
+
+
+def test_summary_and_frame_carry_scores_transfer_and_timings(unsplit):
+    result = task_incremental(TaskIncrementalRegressor(**FAST), unsplit)
+    summary = result.summary()
+    labels = list(unsplit)
+    assert list(summary.index) == labels
+    np.testing.assert_array_equal(summary["r2"], result.matrices["r2"][-1])
+    np.testing.assert_array_equal(summary["forgetting_ratio"][:-1], result.forgetting)
+    np.testing.assert_array_equal(summary["backward_transfer"][1:], result.bwt)
+    assert np.isnan(summary["forgetting_ratio"].iloc[-1])
+    assert np.isnan(summary["backward_transfer"].iloc[0])
+    assert (summary["fit_seconds"] > 0).all()
+    frame = result.to_frame()
+    assert len(frame) == 3 * len(labels) ** 2
+    stage_times = frame.groupby("stage")["fit_seconds"].first().to_numpy()
+    np.testing.assert_array_equal(stage_times, result.fit_seconds)
+
+
+@pytest.mark.parametrize("value, message", [
+    ((np.zeros((10, 2)),), "got 1 items"),
+    ((np.zeros((10, 2)), np.zeros(9)), "X has 10 samples but y has 9"),
+    ((np.zeros((10, 2)), np.zeros(10), np.zeros(3)), "sequence has 3 entries"),
+    ((np.zeros((1, 2)), np.zeros(1)), "cannot be split"),
+])
+def test_bad_tasks_are_refused_clearly(value, message):
+    with pytest.raises(ValueError, match=message):
+        task_incremental(TaskIncrementalRegressor(**FAST), {"a": value})
+
+
+def test_bad_test_size_and_no_tasks_are_refused():
+    with pytest.raises(ValueError, match="test_size"):
+        split_task(np.zeros((10, 2)), np.zeros(10), test_size=1.0)
+    with pytest.raises(ValueError, match="empty"):
+        task_incremental(TaskIncrementalRegressor(**FAST), {})
+
+
+@pytest.mark.parametrize("regressor", [
+    LinearRegression(),
+    SVR(C=1.0),
+    RandomForestRegressor(n_estimators=5, random_state=0),
+], ids=["linear", "svr", "random_forest"])
+def test_classic_baselines_are_refitted_on_every_task_seen_so_far(unsplit, regressor):
+    pipe = make_pipeline(CausalWindows(window=4), StandardScaler(), regressor)
+    tasks = {k: split_task(*v[:2]) for k, v in unsplit.items()}
+    result = task_incremental(pipe, tasks)
+    labels = list(tasks)
+    for i in range(len(labels)):
+        # Stage i by hand: a fresh fit on the training parts of tasks 0..i, concatenated.
+        seen = [tasks[label] for label in labels[: i + 1]]
+        by_hand = clone(pipe).fit(np.concatenate([t[0] for t in seen]),
+                                  np.concatenate([t[1] for t in seen]))
+        for j, label in enumerate(labels):
+            _, _, X_te, y_te = tasks[label]
+            rmse = np.sqrt(np.mean((by_hand.predict(X_te) - y_te) ** 2))
+            assert result.matrices["rmse"][i, j] == pytest.approx(rmse, rel=1e-9)
+    # The last stage is not a refit on the last task alone (that would forget).
+    X_last, y_last, X0_te, y0_te = tasks[labels[-1]][0], tasks[labels[-1]][1], *tasks[labels[0]][2:]
+    only_last = clone(pipe).fit(X_last, y_last)
+    assert np.sqrt(np.mean((only_last.predict(X0_te) - y0_te) ** 2)) != pytest.approx(
+        result.matrices["rmse"][-1, 0], rel=1e-6)
