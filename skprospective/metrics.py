@@ -84,7 +84,17 @@ class TaskScorer(_MetadataRequester):
     def score(self, estimator, X, y_true, task=None, sequence=None):
         """Score ``estimator`` on ``X`` against ``y_true``."""
         kwargs = {k: v for k, v in (("task", task), ("sequence", sequence)) if v is not None}
-        y_pred = estimator.predict(X, **kwargs)
+        try:
+            y_pred = estimator.predict(X, **kwargs)
+        except ValueError as exc:
+            if task is None and "pass task=" in str(exc):
+                # The usual cause: a search or cross_validate without metadata routing.
+                raise ValueError(
+                    f"{exc} The scorer received no task: in GridSearchCV or cross_validate, "
+                    "enable metadata routing (sklearn.set_config(enable_metadata_routing="
+                    "True)) and pass task= with the fit parameters (params=)."
+                ) from exc
+            raise
         value = self.metric(y_true, y_pred)
         return value if self.greater_is_better else -value
 

@@ -66,3 +66,12 @@ def test_without_a_request_routing_refuses_task(routing, interleaved):
     est = TaskIncrementalRegressor(window=6, max_epochs=1)
     with pytest.raises(Exception, match="task"):
         GridSearchCV(est, {"window": [4]}, cv=KFold(2)).fit(X, y, task=task)
+
+
+def test_a_scorer_without_the_task_says_how_to_route_it(gait):
+    X, y, task, sequence = gait
+    est = TaskIncrementalRegressor(window=6, max_epochs=1, random_state=0)
+    est.fit(X, y, task=task, sequence=sequence)
+    with pytest.raises(ValueError, match="enable_metadata_routing"):
+        r2_scorer(est, X, y)
+    assert np.isfinite(r2_scorer(est, X, y, task=task, sequence=sequence))
