@@ -97,8 +97,8 @@ class GEM(Strategy):
         forward/backward passes of a batch, whatever the rehearsal budget. None uses the
         whole memory at every step, as in the original GEM (and Avalanche with
         ``patterns_per_exp`` = the quota): on the EPIC anchor of ``benchmarks/strategies``
-        (about 600–1200 stored windows per task) that was 4× slower for the same
-        accuracy (mean R² 0.969 with None, 0.970 with 100; Adam, seed 0).
+        (about 600–1200 stored windows per task) that was 2.4× slower for the same
+        accuracy (mean R² 0.955 with None, 0.956 with 100; SGD, seed 0).
 
     Examples
     --------
