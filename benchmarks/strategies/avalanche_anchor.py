@@ -7,14 +7,15 @@ learned in that order (one Avalanche experience each), causal windows of 32 samp
 first 31 positions of each split are left-edge padded with the split's first sample (as
 ``skprospective.preprocessing.causal_window_indices`` does), first 80 % of each speed for
 training, last 20 % for testing, a 3-block TCN with 32 channels and one shared two-layer
-head (hidden 32), SGD lr 1e-3 momentum 0.9, batch 100, 5 epochs per experience, MSE,
+head (hidden 32), SGD lr 1e-3 momentum 0.9 (or Adam lr 1e-3 with ``--optimizer adam``),
+batch 100, 5 epochs per experience, MSE,
 seed 0, one torch thread. Only the training calls are timed. Writes
 ``/tmp/avalanche_anchor.json``.
 
 Usage (Avalanche needs torchvision, and PyPI's torchvision does not load beside the CPU
 build of torch 2.13.0, so the Avalanche venv has torch 2.14.1 + torchvision 0.29.1)::
 
-    /tmp/avvenv214/bin/python benchmarks/strategies/avalanche_anchor.py [--data PATH]
+    /tmp/avvenv214/bin/python benchmarks/strategies/avalanche_anchor.py [--data PATH] [--optimizer adam]
     /tmp/avvenv/bin/python benchmarks/strategies/avalanche_anchor.py --plain-only  # torch 2.13.0
 """
 
@@ -122,7 +123,14 @@ def seed_all(seed):
 
 
 # --- hand-written loops (no Avalanche) ---
-def plain_loop(tasks, seed, replay=False):
+def make_optimizer(model, name):
+    """SGD with momentum (the issue's recipe) or Adam, both at LR."""
+    if name == "adam":
+        return torch.optim.Adam(model.parameters(), lr=LR)
+    return torch.optim.SGD(model.parameters(), lr=LR, momentum=MOMENTUM)
+
+
+def plain_loop(tasks, seed, replay=False, optimizer="sgd", fresh_optimizer=False):
     """Same model and optimiser; one optimiser for the whole run, as Avalanche keeps it.
 
     ``replay=True`` mimics Avalanche's Replay: an experience-balanced buffer of MEM_SIZE
@@ -132,10 +140,12 @@ def plain_loop(tasks, seed, replay=False):
     """
     seed_all(seed)
     model = TCNRegressor(12)
-    opt = torch.optim.SGD(model.parameters(), lr=LR, momentum=MOMENTUM)
+    opt = make_optimizer(model, optimizer)
     pools, R, seconds = [], [], 0.0
     for x, y, _, _ in tasks:
         start = time.perf_counter()
+        if fresh_optimizer:  # a new optimiser per experience, as skprospective's partial_fit
+            opt = make_optimizer(model, optimizer)
         model.train()
         if replay and pools:  # the buffer: the first `size` windows of each pool's permutation
             k = len(pools)
@@ -164,7 +174,7 @@ def plain_loop(tasks, seed, replay=False):
 
 
 # --- Avalanche ---
-def avalanche_runs(tasks, seed):
+def avalanche_runs(tasks, seed, optimizer="sgd"):
     # Imported here so that --plain-only runs in a venv whose torchvision cannot load.
     from avalanche.benchmarks.scenarios.dataset_scenario import benchmark_from_datasets
     from avalanche.benchmarks.utils import DataAttribute, make_avalanche_dataset
@@ -193,8 +203,7 @@ def avalanche_runs(tasks, seed):
         with warnings.catch_warnings():  # an empty evaluator warns that nothing is logged
             warnings.filterwarnings("ignore", "No loggers specified")
             evaluator = EvaluationPlugin(loggers=[])
-        strategy = cls(model=model, optimizer=torch.optim.SGD(model.parameters(), lr=LR,
-                                                              momentum=MOMENTUM),
+        strategy = cls(model=model, optimizer=make_optimizer(model, optimizer),
                        criterion=nn.MSELoss(), train_mb_size=BATCH, train_epochs=EPOCHS,
                        eval_mb_size=1000, device="cpu", evaluator=evaluator, eval_every=-1,
                        **kwargs)
@@ -223,15 +232,26 @@ def main():
     parser.add_argument("--data", type=Path, default=DEFAULT_DATA)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("/tmp/avalanche_anchor.json"))
+    parser.add_argument("--optimizer", choices=["sgd", "adam"], default="sgd",
+                        help="SGD lr 1e-3 momentum 0.9 (the issue's) or Adam lr 1e-3 "
+                        "(skprospective's default), for every run")
+    parser.add_argument("--fresh-optimizer", action="store_true",
+                        help="the hand-written loops make a new optimiser per experience "
+                        "(as skprospective does) instead of keeping one (as Avalanche does)")
     parser.add_argument("--plain-only", action="store_true",
                         help="only the hand-written loops (no avalanche import)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     tasks = load(args.data)
-    results = {"plain torch loop": summary(*plain_loop(tasks, args.seed)),
-               "plain ER loop": summary(*plain_loop(tasks, args.seed, replay=True))}
+    opt = args.optimizer
+    fresh = args.fresh_optimizer
+    results = {"plain torch loop": summary(*plain_loop(tasks, args.seed, optimizer=opt,
+                                                       fresh_optimizer=fresh)),
+               "plain ER loop": summary(*plain_loop(tasks, args.seed, replay=True,
+                                                    optimizer=opt, fresh_optimizer=fresh))}
     if not args.plain_only:
-        results.update({k: summary(*v) for k, v in avalanche_runs(tasks, args.seed).items()})
+        results.update({k: summary(*v)
+                        for k, v in avalanche_runs(tasks, args.seed, opt).items()})
     base = results["plain torch loop"]["train_seconds"]
     print(f"\n| strategy | mean R² | worst R² | 1st task own stage | 1st task last "
           f"| train s | × plain |\n|{'---|' * 7}")
@@ -249,6 +269,7 @@ def main():
         "setup": {"files": FILES, "inputs": IMU, "target": f"{TARGET} (degrees)",
                   "window": WINDOW, "padding": "left-edge, per split", "train_fraction":
                   TRAIN_FRACTION, "batch": BATCH, "epochs": EPOCHS, "lr": LR,
+                  "optimizer": args.optimizer, "plain_fresh_optimizer": args.fresh_optimizer,
                   "momentum": MOMENTUM, "mem_size": MEM_SIZE, "gem_patterns_per_exp":
                   GEM_PER_EXP, "ewc_lambda": EWC_LAMBDA, "seed": args.seed,
                   "torch_threads": torch.get_num_threads()},

@@ -34,6 +34,20 @@ accuracy_b() {
         --no-extra --no-plain --out $B/sgd_scaled_shared_head/ewc_lambda400
 }
 
+avalanche_adam() {  # Avalanche with our default optimiser: the like-for-like accuracy
+    local avalanche=${AVALANCHE_PYTHON:-/tmp/avvenv214/bin/python}
+    [ -x "$avalanche" ] || { echo "no Avalanche venv: skipping avalanche_adam" >&2; return; }
+    for seed in 0 1 2; do
+        "$avalanche" $B/avalanche_anchor.py --optimizer adam --seed $seed \
+            --out $B/avalanche_adam/seed$seed.json
+        # Avalanche's hand-written loop with one optimiser kept vs a new one per task.
+        python $B/avalanche_anchor.py --plain-only --optimizer adam --seed $seed \
+            --out $B/avalanche_adam/plain_seed$seed.json
+        python $B/avalanche_anchor.py --plain-only --optimizer adam --seed $seed \
+            --fresh-optimizer --out $B/avalanche_adam/plain_fresh_seed$seed.json
+    done
+}
+
 timing() {
     local avalanche=${AVALANCHE_PYTHON:-/tmp/avvenv214/bin/python}
     for round in 1 2; do
@@ -53,8 +67,9 @@ timing() {
 case "${1:-all}" in
     a) accuracy_a ;;
     b) accuracy_b ;;
+    avalanche_adam) avalanche_adam ;;
     timing) timing ;;
-    all) accuracy_a & accuracy_b; wait; timing ;;
-    *) echo "usage: $0 [a|b|timing|all]" >&2; exit 2 ;;
+    all) accuracy_a & { accuracy_b; avalanche_adam; }; wait; timing ;;
+    *) echo "usage: $0 [a|b|avalanche_adam|timing|all]" >&2; exit 2 ;;
 esac
 python $B/summary.py > /dev/null

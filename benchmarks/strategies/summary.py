@@ -75,6 +75,7 @@ def shared_head_table():
     pnn_seeds = [load("adam_all_pool/results.json"), load("adam_all_pool/seed1/results.json"),
                  load("adam_all_pool/seed2/results.json")]
     avalanche = load("timing/avalanche_round1.json")
+    avalanche_adam = [load(f"avalanche_adam/seed{i}.json") for i in range(3)]
     # Seed 0 ran the defaults plus sensitivity settings; seeds 1-2 ran the weights of 1000
     # as their headline EWC/SI, so seed 0's come from its sensitivity runs.
     rows_spec = [
@@ -104,9 +105,16 @@ def shared_head_table():
         measured = avalanche and peer and avalanche["results"].get(AVALANCHE_NAMES[peer])
         cells.append(f"{fmt(measured['mean_r2'])} / {fmt(measured['worst_r2'])}"
                      if measured else "–")
+        adam = [run["results"].get(AVALANCHE_NAMES[peer]) for run in avalanche_adam
+                if run and peer] if peer else []
+        cells.append(
+            f"**{fmt(sum(r['mean_r2'] for r in adam) / len(adam))}** / "
+            f"{fmt(sum(r['worst_r2'] for r in adam) / len(adam))}"
+            if len(adam) == 3 else "–")
         rows.append([label, *cells])
     header = ["strategy", "seed 0", "seed 1", "seed 2", "mean over seeds",
-              "Avalanche (issue)", "Avalanche re-measured, seed 0"]
+              "Avalanche (issue)", "Avalanche re-measured, SGD, seed 0",
+              "Avalanche, Adam lr 1e-3, mean over seeds 0–2"]
     revs = sorted({revision(r) for r in seeds + pnn_seeds})
     return table(rows, header), revs
 
@@ -144,6 +152,17 @@ def sensitivity_table():
                 names.append(key)
     rows = [[key, *[score(record(run, None, key)) for _, run in runs]] for key in names]
     return table(rows, ["setting (seed 0)", *[label for label, _ in runs]])
+
+
+def optimizer_reset_table():
+    """Avalanche's hand-written loop (Adam): one optimiser kept, or a new one per task."""
+    rows = []
+    for label, prefix in (("one optimiser kept (Avalanche)", "plain"),
+                          ("a new optimiser per task (skprospective)", "plain_fresh")):
+        runs = [load(f"avalanche_adam/{prefix}_seed{i}.json") for i in range(3)]
+        recs = [run["results"]["plain torch loop"] if run else None for run in runs]
+        rows.append([label, *[score(r) for r in recs]])
+    return table(rows, ["no strategy, hand-written loop, Adam", "seed 0", "seed 1", "seed 2"])
 
 
 def timing_table():
@@ -211,7 +230,14 @@ revision of each run is given.
 {shared}
 
 Code: {', '.join(shared_revs)}. Avalanche re-measured: `timing/avalanche_round1.json`
-(SGD lr 1e-3, its own recipe; see `README.md`).
+(SGD lr 1e-3 momentum 0.9 on the target in degrees, the issue's recipe) and
+`avalanche_adam/seed0|1|2.json` (`avalanche_anchor.py --optimizer adam`: the same optimiser
+as ours, like for like; EWC there is Avalanche's λ=10, the value ours is converted from).
+
+Our "none" forgets more than Avalanche's Naive with the same optimiser. A new optimiser
+per task (our `partial_fit`; Avalanche keeps one) is not the reason:
+
+{optimizer_reset_table()}
 
 ## Every setting, seed 0
 

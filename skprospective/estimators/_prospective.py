@@ -103,6 +103,7 @@ class ProspectiveRehearsalRegressor(TaskIncrementalRegressor):
         rehearsal_size=3000,
         validation_fraction=0.2,
         rehearsal_pool="validation",
+        fit_mode="joint",
         batch_size=100,
         max_epochs=30,
         optimizer="adam",
@@ -130,6 +131,7 @@ class ProspectiveRehearsalRegressor(TaskIncrementalRegressor):
         self.rehearsal_size = rehearsal_size
         self.validation_fraction = validation_fraction
         self.rehearsal_pool = rehearsal_pool
+        self.fit_mode = fit_mode
         self.batch_size = batch_size
         self.max_epochs = max_epochs
         self.optimizer = optimizer

@@ -1,6 +1,7 @@
 """TaskIncrementalRegressor: a multitask network learned one locomotion task at a time."""
 
 import copy
+import warnings
 from functools import partial
 from numbers import Integral, Real
 
@@ -79,8 +80,16 @@ class TaskIncrementalRegressor(RegressorMixin, BaseEstimator):
         Which time steps of a task the reservoir samples from: the validation part
         (Algorithm 1 of the paper) or all of the task's samples (as experience
         replay usually does). On the EPIC anchor experiment (5 speeds, Adam) replay
-        ended at mean/worst R² 0.970/0.932 with ``"validation"`` and 0.976/0.962 with
+        ended at mean/worst R² 0.970/0.933 with ``"validation"`` and 0.976/0.963 with
         ``"all"`` (``benchmarks/strategies/README.md``).
+    fit_mode : {"joint", "sequential"}, default="joint"
+        What :meth:`fit` does with several tasks. ``"joint"``: learn them together
+        (multitask learning; no strategy has anything to protect, so EWC/SI penalties
+        and GEM's projection never act). ``"sequential"``: learn them one after
+        another in order of first appearance, exactly as :meth:`partial_fit` on an
+        unfitted estimator, so that ``GridSearchCV``/``cross_validate`` over
+        ``strategy_params`` tune and score the continual-learning behaviour (see
+        :func:`skprospective.evaluation.task_holdout_split` for a matching ``cv``).
     batch_size : int, default=100
     max_epochs : int, default=30
         Epochs per task (per training round for :meth:`fit`).
@@ -153,6 +162,7 @@ class TaskIncrementalRegressor(RegressorMixin, BaseEstimator):
         "rehearsal_size": [Interval(Integral, 0, None, closed="left")],
         "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
         "rehearsal_pool": [StrOptions({"validation", "all"})],
+        "fit_mode": [StrOptions({"joint", "sequential"})],
         "batch_size": [Interval(Integral, 1, None, closed="left")],
         "max_epochs": [Interval(Integral, 1, None, closed="left")],
         "optimizer": [StrOptions(set(OPTIMIZERS))],
@@ -177,6 +187,7 @@ class TaskIncrementalRegressor(RegressorMixin, BaseEstimator):
         rehearsal_size=3000,
         validation_fraction=0.2,
         rehearsal_pool="validation",
+        fit_mode="joint",
         batch_size=100,
         max_epochs=30,
         optimizer="adam",
@@ -198,6 +209,7 @@ class TaskIncrementalRegressor(RegressorMixin, BaseEstimator):
         self.rehearsal_size = rehearsal_size
         self.validation_fraction = validation_fraction
         self.rehearsal_pool = rehearsal_pool
+        self.fit_mode = fit_mode
         self.batch_size = batch_size
         self.max_epochs = max_epochs
         self.optimizer = optimizer
@@ -212,13 +224,16 @@ class TaskIncrementalRegressor(RegressorMixin, BaseEstimator):
     # ------------------------------------------------------------------ public API
 
     def fit(self, X, y, task=None, sequence=None):
-        """Learn all tasks jointly (multitask learning with validation-set rehearsal).
+        """Learn all tasks, jointly or in sequence (``fit_mode``), from scratch.
 
-        Each task's samples are split in time order; the network is trained on all
-        training parts plus the rehearsal samples drawn from the validation parts.
-        For strategies whose rehearsal samples depend on the network (prospective),
-        the dynamics models are fitted, the rehearsal samples rebuilt with the
-        trained network, and a second round of training follows.
+        ``fit_mode="joint"`` (default): each task's samples are split in time order;
+        the network is trained on all training parts plus the rehearsal samples drawn
+        from the validation parts. For strategies whose rehearsal samples depend on
+        the network (prospective), the dynamics models are fitted, the rehearsal
+        samples rebuilt with the trained network, and a second round of training
+        follows. ``fit_mode="sequential"``: the tasks are learned one after another
+        in order of first appearance, as by :meth:`partial_fit` on an unfitted
+        estimator (the same ``random_state`` gives the same model).
 
         Parameters
         ----------
@@ -236,7 +251,8 @@ class TaskIncrementalRegressor(RegressorMixin, BaseEstimator):
         self : TaskIncrementalRegressor
         """
         self._validate_params()
-        return self._guarded(self._fit_joint, X, y, task, sequence, reset=True)
+        learn = self._fit_incremental if self.fit_mode == "sequential" else self._fit_joint
+        return self._guarded(learn, X, y, task, sequence, reset=True)
 
     def partial_fit(self, X, y, task=None, sequence=None):
         """Learn one task (or several, in order of first appearance) incrementally.
@@ -611,6 +627,13 @@ class TaskIncrementalRegressor(RegressorMixin, BaseEstimator):
         """Refill every task's rehearsal samples with the current network."""
         if self.buffer_ is None:
             return
+        if self.buffer_.quota() == 0:
+            warnings.warn(
+                f"rehearsal_size={self.rehearsal_size} is smaller than the number of tasks "
+                f"({len(self.buffer_.items)}): every task's share of the rehearsal budget "
+                "is 0, so nothing is rehearsed. Raise rehearsal_size.",
+                UserWarning, stacklevel=4,
+            )
         self.buffer_.rebalance(self.strategy_.rehearsal_steps(self.buffer_.quota()))
         self.module_.eval()
         for label, items in self.buffer_.items.items():

@@ -3,7 +3,7 @@
 from ..simulation import ClosedLoopResult, KinematicCoupling, LearnedCoupling, closed_loop
 from .plots import plot_stage_curves, plot_task_matrix
 from .probes import contiguous_folds, probe
-from .protocols import ContinualResult, split_task, task_incremental
+from .protocols import ContinualResult, split_task, task_holdout_split, task_incremental
 from .robustness import fgsm_sweep, noise_sweep, plot_robustness
 from .shift import js_distance, plot_shift_trend, shift_trend
 from .stability import lyapunov_exponents, stability_table
@@ -32,5 +32,6 @@ __all__ = [
     "split_task",
     "stability_table",
     "stars",
+    "task_holdout_split",
     "task_incremental",
 ]

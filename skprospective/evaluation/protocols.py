@@ -136,6 +136,51 @@ def split_task(X, y, sequence=None, test_size=0.2):
     return (*parts, sequence[:n_train], sequence[n_train:])
 
 
+def task_holdout_split(task, test_size=0.2):
+    """One ``cv=`` split that holds out the last ``test_size`` of every task.
+
+    The continual-learning counterpart of :func:`split_task` for ``GridSearchCV`` and
+    ``cross_validate``: the training fold is the first part of each task and the test
+    fold its last part (in time order), so an estimator with
+    ``fit_mode="sequential"`` learns every task in sequence and is scored on every
+    task after the last one.
+
+    Parameters
+    ----------
+    task : array-like of shape (n_samples,)
+        Task label of each sample; a task's samples are taken in their order here.
+    test_size : float in (0, 1), default=0.2
+
+    Returns
+    -------
+    cv : list of one tuple
+        ``[(train_indices, test_indices)]``, each sorted.
+
+    Examples
+    --------
+    >>> from skprospective.evaluation import task_holdout_split
+    >>> [(train, test)] = task_holdout_split(["a"] * 5 + ["b"] * 5, test_size=0.4)
+    >>> train.tolist(), test.tolist()
+    ([0, 1, 2, 5, 6, 7], [3, 4, 8, 9])
+    """
+    if not 0 < test_size < 1:
+        raise ValueError(f"test_size must be in (0, 1), got {test_size}.")
+    task = np.asarray(task)
+    if task.ndim != 1 or len(task) == 0:
+        raise ValueError(f"task must be a non-empty 1-D array, got shape {task.shape}.")
+    train, test = [], []
+    labels, first = np.unique(task, return_index=True)
+    for label in labels[np.argsort(first)]:
+        rows = np.flatnonzero(task == label)
+        n_train = int(round((1 - test_size) * len(rows)))
+        if n_train < 1 or n_train >= len(rows):
+            raise ValueError(f"Task {label.item()!r} has {len(rows)} samples: it cannot be split "
+                             f"with test_size={test_size} (both parts need samples).")
+        train.append(rows[:n_train])
+        test.append(rows[n_train:])
+    return [(np.sort(np.concatenate(train)), np.sort(np.concatenate(test)))]
+
+
 def _task_parts(label, value, test_size):
     """A task's (X_train, y_train, X_test, y_test, seq_train, seq_test)."""
     value = tuple(value)
