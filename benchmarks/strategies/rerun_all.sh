@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Every run behind summary.md, in the order they were recorded. About 45 minutes of training
-# on one core; the two halves of the accuracy runs can go in parallel (one torch thread
-# each). The timing session must run alone on an otherwise idle machine, and its Avalanche
+# Every run behind summary.md, in the order they were recorded. About 1 h 40 min: the two
+# halves of the accuracy runs go in parallel (one torch thread each, about 25 min, then
+# Avalanche with Adam, about 15 min), then the timing session (ROUNDS=5, about 40 min). The timing session must run alone on an otherwise idle machine, and its Avalanche
 # half needs the separate venv described in README.md (AVALANCHE_PYTHON; skipped if absent).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -50,14 +50,15 @@ avalanche_adam() {  # Avalanche with our default optimiser: the like-for-like ac
 
 timing() {
     local avalanche=${AVALANCHE_PYTHON:-/tmp/avvenv214/bin/python}
-    for round in 1 2; do
+    local rounds=${ROUNDS:-5}
+    for round in $(seq 1 "$rounds"); do
         python $B/run.py --optimizer sgd --head shared --rehearsal-pool all \
             --strategies none,replay,gem --no-extra --out $B/timing/ours_round$round
         if [ -x "$avalanche" ]; then
             "$avalanche" $B/avalanche_anchor.py --out $B/timing/avalanche_round$round.json
         fi
     done
-    for round in 1 2; do
+    for round in $(seq 1 "$rounds"); do
         python $B/run.py --optimizer sgd --head shared --rehearsal-pool all --strategies ewc \
             --strategy-params '{"ewc": {"ewc_lambda": 1000}}' --no-extra --no-plain \
             --out $B/timing/ours_ewc_round$round

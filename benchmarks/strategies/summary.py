@@ -166,10 +166,12 @@ def optimizer_reset_table():
 
 
 def timing_table():
-    """One session, the two libraries interleaved: train seconds per round."""
-    ours = [load(f"timing/ours_round{i}/results.json") for i in (1, 2)]
-    ours_ewc = [load(f"timing/ours_ewc_round{i}/results.json") for i in (1, 2)]
-    theirs = [load(f"timing/avalanche_round{i}.json") for i in (1, 2)]
+    """One session, the two libraries interleaved: train seconds per round and the median."""
+    n_rounds = len(list((HERE / "timing").glob("ours_round*/results.json")))
+    rounds = range(1, n_rounds + 1)
+    ours = [load(f"timing/ours_round{i}/results.json") for i in rounds]
+    ours_ewc = [load(f"timing/ours_ewc_round{i}/results.json") for i in rounds]
+    theirs = [load(f"timing/avalanche_round{i}.json") for i in rounds]
 
     def ours_s(run, name):
         rec = run and run["strategies"].get(name)
@@ -183,33 +185,49 @@ def timing_table():
         rec = run and run["results"].get(key)
         return rec["train_seconds"] if rec else None
 
-    def pair(a, b):
-        if a is None or b is None:
-            return "–"
-        return f"{a:.1f} / {b:.1f} s ({b / a:.2f}×)"
+    def median(values):
+        values = sorted(v for v in values if v is not None)
+        if not values:
+            return None
+        mid = len(values) // 2
+        return values[mid] if len(values) % 2 else (values[mid - 1] + values[mid]) / 2
 
-    def one(a):
-        return "–" if a is None else f"{a:.1f} s"
+    def pairs(refs, times):
+        cells = ["–" if a is None or b is None else f"{a:.1f} / {b:.1f} s ({b / a:.2f}×)"
+                 for a, b in zip(refs, times)]
+        ratios = [b / a for a, b in zip(refs, times) if a is not None and b is not None]
+        ratio = median(ratios)
+        return [*cells, "–" if ratio is None else f"{ratio:.2f}×"]
+
+    def singles(times):
+        med = median(times)
+        return [*("–" if t is None else f"{t:.1f} s" for t in times),
+                "–" if med is None else f"{med:.1f} s"]
 
     rows = [
         ["ours: plain torch loop / none",
-         *[pair(plain_s(r, "standardised"), ours_s(r, "none")) for r in ours]],
+         *pairs([plain_s(r, "standardised") for r in ours], [ours_s(r, "none") for r in ours])],
         ["ours: hand-written replay loop on the same samples / replay",
-         *[pair(plain_s(r, "standardised, replay"), ours_s(r, "replay")) for r in ours]],
+         *pairs([plain_s(r, "standardised, replay") for r in ours],
+                [ours_s(r, "replay") for r in ours])],
         ["Avalanche: plain torch loop / Naive",
-         *[pair(theirs_s(r, "plain torch loop"), theirs_s(r, "Naive")) for r in theirs]],
+         *pairs([theirs_s(r, "plain torch loop") for r in theirs],
+                [theirs_s(r, "Naive") for r in theirs])],
         ["Avalanche: hand-written ER loop / Replay",
-         *[pair(theirs_s(r, "plain ER loop"), theirs_s(r, "Replay (mem_size=3000)"))
-           for r in theirs]],
-        ["ours: GEM", *[one(ours_s(r, "gem")) for r in ours]],
-        ["Avalanche: GEM", *[one(theirs_s(r, "GEM (patterns_per_exp=600)")) for r in theirs]],
-        ["ours: EWC λ=1000", *[one(ours_s(r, "ewc")) for r in ours_ewc]],
-        ["Avalanche: EWC λ=10", *[one(theirs_s(r, "EWC (lambda=10, separate)"))
-                                  for r in theirs]],
+         *pairs([theirs_s(r, "plain ER loop") for r in theirs],
+                [theirs_s(r, "Replay (mem_size=3000)") for r in theirs])],
+        ["ours: replay", *singles([ours_s(r, "replay") for r in ours])],
+        ["Avalanche: Replay", *singles([theirs_s(r, "Replay (mem_size=3000)") for r in theirs])],
+        ["ours: GEM", *singles([ours_s(r, "gem") for r in ours])],
+        ["Avalanche: GEM", *singles([theirs_s(r, "GEM (patterns_per_exp=600)") for r in theirs])],
+        ["ours: EWC λ=1000", *singles([ours_s(r, "ewc") for r in ours_ewc])],
+        ["Avalanche: EWC λ=10", *singles([theirs_s(r, "EWC (lambda=10, separate)")
+                                          for r in theirs])],
     ]
     revs = sorted({revision(r) for r in ours + ours_ewc})
     torch = sorted({r["machine"]["torch"] for r in theirs if r})
-    return table(rows, ["", "round 1", "round 2"]), revs, torch
+    header = ["", *[f"round {i}" for i in rounds], "median"]
+    return table(rows, header), revs, torch
 
 
 def render():
@@ -255,7 +273,8 @@ row) only.
 
 {timing}
 
-"a / b s (r×)": a reference loop's train seconds, the strategy's, and their ratio. Our
+"a / b s (r×)": a reference loop's train seconds, the strategy's, and their ratio (the
+median column is the median ratio). Our
 code: {', '.join(timing_revs)}; Avalanche 0.6.0 on torch {', '.join(av_torch) or '–'}.
 The work is not identical (see `README.md`): the like-for-like number is each library's
 ratio to its own hand-written loop.

@@ -43,13 +43,31 @@ class ContinualResult:
 
     @property
     def bwt(self):
-        """Backward transfer BWT(t), t = 2..T, from the RMSE matrix."""
-        return backward_transfer(self.matrices["rmse"])
+        """Backward transfer BWT(t), t = 2..T, from the RMSE matrix (in target units)."""
+        return self.backward_transfer("rmse")
 
     @property
     def forgetting(self):
         """Forgetting ratio FR(t), t = 1..T-1, from the RMSE matrix."""
-        return forgetting_ratio(self.matrices["rmse"])
+        return self.forgetting_ratio("rmse")
+
+    def backward_transfer(self, metric="rmse"):
+        """BWT(t), t = 2..T, from the ``"rmse"`` or ``"nrmse"`` matrix.
+
+        The paper's ε is a prediction error and its appendix tables are RMSE, hence the
+        default; ``"nrmse"`` makes BWT unitless (comparable across joints and datasets).
+        """
+        return backward_transfer(self._error_matrix(metric))
+
+    def forgetting_ratio(self, metric="rmse"):
+        """FR(t), t = 1..T-1, from the ``"rmse"`` or ``"nrmse"`` matrix."""
+        return forgetting_ratio(self._error_matrix(metric))
+
+    def _error_matrix(self, metric):
+        if metric not in ("rmse", "nrmse"):
+            raise ValueError(f"BWT and FR need an error matrix, 'rmse' or 'nrmse'; got "
+                             f"{metric!r} (R² is a score, higher is better).")
+        return self.matrices[metric]
 
     def to_frame(self):
         """Tidy long table: one row per (stage, task, metric).

@@ -57,6 +57,22 @@ def test_summary_and_frame_carry_scores_transfer_and_timings(unsplit):
     np.testing.assert_array_equal(stage_times, result.fit_seconds)
 
 
+def test_transfer_from_the_normalised_error_matrix(unsplit):
+    from skprospective.metrics import backward_transfer, forgetting_ratio
+
+    result = task_incremental(TaskIncrementalRegressor(**FAST), unsplit)
+    np.testing.assert_array_equal(result.backward_transfer("nrmse"),
+                                  backward_transfer(result.matrices["nrmse"]))
+    np.testing.assert_array_equal(result.forgetting_ratio("nrmse"),
+                                  forgetting_ratio(result.matrices["nrmse"]))
+    np.testing.assert_array_equal(result.backward_transfer(), result.bwt)
+    # NRMSE divides each task's RMSE by that task's range: BWT changes, FR does not.
+    assert not np.allclose(result.backward_transfer("nrmse"), result.bwt)
+    np.testing.assert_allclose(result.forgetting_ratio("nrmse"), result.forgetting)
+    with pytest.raises(ValueError, match="error matrix"):
+        result.backward_transfer("r2")
+
+
 @pytest.mark.parametrize("value, message", [
     ((np.zeros((10, 2)),), "got 1 items"),
     ((np.zeros((10, 2)), np.zeros(9)), "X has 10 samples but y has 9"),
