@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Every run behind summary.md, in the order they were recorded. About 1 h 40 min: the two
 # halves of the accuracy runs go in parallel (one torch thread each, about 25 min, then
-# Avalanche with Adam, about 15 min), then the timing session (ROUNDS=5, about 40 min). The timing session must run alone on an otherwise idle machine, and its Avalanche
-# half needs the separate venv described in README.md (AVALANCHE_PYTHON; skipped if absent).
+# Avalanche with Adam, about 15 min), then the timing session (ROUNDS=5, about 40 min).
+# The timing session must run alone on an otherwise idle machine, and its Avalanche half
+# needs the separate venv described in README.md (AVALANCHE_PYTHON; skipped if absent).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 B=benchmarks/strategies

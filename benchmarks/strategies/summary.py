@@ -49,10 +49,7 @@ def record(run, name, sensitivity=None):
     """One strategy's record of a run, or of one of its sensitivity settings."""
     if run is None:
         return None
-    rec = run["sensitivity"].get(sensitivity) if sensitivity else run["strategies"].get(name)
-    if rec is None or "diverged" in rec:
-        return rec
-    return rec
+    return run["sensitivity"].get(sensitivity) if sensitivity else run["strategies"].get(name)
 
 
 def score(rec):
@@ -62,6 +59,15 @@ def score(rec):
     if "diverged" in rec:
         return "diverged (`TrainingDivergedError`)"
     return f"{fmt(rec['mean_r2'])} / {fmt(rec['worst_r2'])}"
+
+
+def mean_score(recs):
+    """'**mean** / worst' averaged over seeds; "–" unless every seed finished."""
+    if not recs or any(r is None or "diverged" in r for r in recs):
+        return "–"
+    mean = sum(r["mean_r2"] for r in recs) / len(recs)
+    worst = sum(r["worst_r2"] for r in recs) / len(recs)
+    return f"**{fmt(mean)}** / {fmt(worst)}"
 
 
 def revision(run):
@@ -93,24 +99,14 @@ def shared_head_table():
     for label, peer, picks, runs in rows_spec:
         recs = [record(run, name, sens) for run, (name, sens) in zip(runs, picks)]
         cells = [score(r) for r in recs]
-        finished = [r for r in recs if r is not None and "diverged" not in r]
-        if len(finished) == len(recs):
-            mean = sum(r["mean_r2"] for r in finished) / len(finished)
-            worst = sum(r["worst_r2"] for r in finished) / len(finished)
-            cells.append(f"**{fmt(mean)}** / {fmt(worst)}")
-        else:
-            cells.append("–")
+        cells.append(mean_score(recs))
         issue = AVALANCHE_ISSUE.get(peer)
         cells.append(f"{fmt(issue[0])} / {fmt(issue[1])}" if issue else "–")
         measured = avalanche and peer and avalanche["results"].get(AVALANCHE_NAMES[peer])
         cells.append(f"{fmt(measured['mean_r2'])} / {fmt(measured['worst_r2'])}"
                      if measured else "–")
-        adam = [run["results"].get(AVALANCHE_NAMES[peer]) for run in avalanche_adam
-                if run and peer] if peer else []
-        cells.append(
-            f"**{fmt(sum(r['mean_r2'] for r in adam) / len(adam))}** / "
-            f"{fmt(sum(r['worst_r2'] for r in adam) / len(adam))}"
-            if len(adam) == 3 else "–")
+        cells.append(mean_score([run and run["results"].get(AVALANCHE_NAMES[peer])
+                                 for run in avalanche_adam]) if peer else "–")
         rows.append([label, *cells])
     header = ["strategy", "seed 0", "seed 1", "seed 2", "mean over seeds",
               "Avalanche (issue)", "Avalanche re-measured, SGD, seed 0",

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 from sklearn.base import clone
 
+from ..estimators._validation import ordered_unique
 from ..metrics import backward_transfer, forgetting_ratio, nrmse, r2, rmse
 
 METRICS = {"r2": r2, "rmse": rmse, "nrmse": nrmse}
@@ -112,6 +113,17 @@ def _call(method, X, task, sequence, accepts_task):
     return method(X)
 
 
+def _train_size(n_samples, test_size, what):
+    """Samples in the training part of a time-ordered split; both parts non-empty."""
+    if not 0 < test_size < 1:
+        raise ValueError(f"test_size must be in (0, 1), got {test_size}.")
+    n_train = int(round((1 - test_size) * n_samples))
+    if n_train < 1 or n_train >= n_samples:
+        raise ValueError(f"{what} has {n_samples} samples: it cannot be split with "
+                         f"test_size={test_size} (both parts need samples).")
+    return n_train
+
+
 def split_task(X, y, sequence=None, test_size=0.2):
     """Time-ordered train/test split of one task: the last ``test_size`` is the test set.
 
@@ -136,15 +148,10 @@ def split_task(X, y, sequence=None, test_size=0.2):
     >>> y_tr.tolist(), y_te.tolist()
     ([0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], [8.0, 9.0])
     """
-    if not 0 < test_size < 1:
-        raise ValueError(f"test_size must be in (0, 1), got {test_size}.")
     X, y = np.asarray(X), np.asarray(y)
     if len(X) != len(y):
         raise ValueError(f"X has {len(X)} samples but y has {len(y)}.")
-    n_train = int(round((1 - test_size) * len(X)))
-    if n_train < 1 or n_train >= len(X):
-        raise ValueError(f"A task of {len(X)} samples cannot be split with "
-                         f"test_size={test_size}: both parts need samples.")
+    n_train = _train_size(len(X), test_size, "A task")
     parts = (X[:n_train], y[:n_train], X[n_train:], y[n_train:])
     if sequence is None:
         return parts
@@ -181,19 +188,13 @@ def task_holdout_split(task, test_size=0.2):
     >>> train.tolist(), test.tolist()
     ([0, 1, 2, 5, 6, 7], [3, 4, 8, 9])
     """
-    if not 0 < test_size < 1:
-        raise ValueError(f"test_size must be in (0, 1), got {test_size}.")
     task = np.asarray(task)
     if task.ndim != 1 or len(task) == 0:
         raise ValueError(f"task must be a non-empty 1-D array, got shape {task.shape}.")
     train, test = [], []
-    labels, first = np.unique(task, return_index=True)
-    for label in labels[np.argsort(first)]:
+    for label in ordered_unique(task.tolist()):
         rows = np.flatnonzero(task == label)
-        n_train = int(round((1 - test_size) * len(rows)))
-        if n_train < 1 or n_train >= len(rows):
-            raise ValueError(f"Task {label.item()!r} has {len(rows)} samples: it cannot be split "
-                             f"with test_size={test_size} (both parts need samples).")
+        n_train = _train_size(len(rows), test_size, f"Task {label!r}")
         train.append(rows[:n_train])
         test.append(rows[n_train:])
     return [(np.sort(np.concatenate(train)), np.sort(np.concatenate(test)))]

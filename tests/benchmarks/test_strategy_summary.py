@@ -1,6 +1,7 @@
 """The strategy benchmark's summary is generated from its recorded results, and is current."""
 
 import importlib.util
+import json
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2] / "benchmarks" / "strategies"
@@ -28,9 +29,8 @@ def test_readme_tables_are_copies_of_the_generated_ones():
 
 
 def test_every_recorded_accuracy_run_comes_from_a_committed_tree():
-    summary = load_summary()
     runs = sorted(ROOT.glob("**/results.json"))
     assert len(runs) >= 10
     for path in runs:
-        revision = summary.json.loads(path.read_text())["machine"]["revision"]
+        revision = json.loads(path.read_text())["machine"]["revision"]
         assert not revision.endswith("-dirty"), path
