@@ -22,6 +22,7 @@ from skprospective import TaskIncrementalRegressor
 from skprospective.datasets import make_gait_tasks
 from skprospective.evaluation import plot_stage_curves, plot_task_matrix, task_incremental
 from skprospective.preprocessing import CausalWindows
+from skprospective.strategies import EWC
 
 # Networks this small run fastest on one thread (and much faster on a busy CPU).
 torch.set_num_threads(1)
@@ -38,13 +39,12 @@ for label in bunch.task_names:
     tasks[label] = (Xt[:n], yt[:n], Xt[n:], yt[n:], st[:n], st[n:])
 
 # %%
-# The same network and budget for every strategy; each strategy's own
-# hyper-parameters go in ``strategy_params``.
+# The same network and budget for every strategy; a strategy is an object
+# with its own hyper-parameters (``EWC(ewc_lambda=10.0)``), or its short name.
 common = dict(window=16, max_epochs=10, random_state=0)
 models = {
     "none": TaskIncrementalRegressor(strategy="none", **common),
-    "ewc": TaskIncrementalRegressor(strategy="ewc", strategy_params={"ewc_lambda": 10.0},
-                                    **common),
+    "ewc": TaskIncrementalRegressor(strategy=EWC(ewc_lambda=10.0), **common),
     "gem": TaskIncrementalRegressor(strategy="gem", **common),
     "pnn": TaskIncrementalRegressor(strategy="pnn", **common),
     "replay": TaskIncrementalRegressor(strategy="replay", **common),

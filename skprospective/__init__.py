@@ -4,14 +4,20 @@ The estimators follow scikit-learn; the method is multitask prospective rehearsa
 (Dey et al., TMLR 2025).
 """
 
-from .estimators import ProspectiveRehearsalRegressor, TaskIncrementalRegressor
-from .estimators._persistence import load_model, save_model
+from .estimators import (
+    ProspectiveRehearsalRegressor,
+    TaskIncrementalRegressor,
+    TrainingDivergedError,
+    load_model,
+    save_model,
+)
 
 __version__ = "0.1.0.dev0"
 
 __all__ = [
     "ProspectiveRehearsalRegressor",
     "TaskIncrementalRegressor",
+    "TrainingDivergedError",
     "__version__",
     "load_model",
     "save_model",

@@ -8,6 +8,20 @@ import numpy as np
 from sklearn.metrics import mean_squared_error, r2_score
 from sklearn.utils.metadata_routing import _MetadataRequester
 
+from ._utils import predict_with_metadata
+
+__all__ = [
+    "TaskScorer",
+    "backward_transfer",
+    "forgetting_ratio",
+    "neg_nrmse_scorer",
+    "neg_rmse_scorer",
+    "nrmse",
+    "r2",
+    "r2_scorer",
+    "rmse",
+]
+
 
 def r2(y_true, y_pred, *, multioutput="uniform_average"):
     """Coefficient of determination over all samples (``sklearn.metrics.r2_score``).
@@ -83,9 +97,8 @@ class TaskScorer(_MetadataRequester):
 
     def score(self, estimator, X, y_true, task=None, sequence=None):
         """Score ``estimator`` on ``X`` against ``y_true``."""
-        kwargs = {k: v for k, v in (("task", task), ("sequence", sequence)) if v is not None}
         try:
-            y_pred = estimator.predict(X, **kwargs)
+            y_pred = predict_with_metadata(estimator, X, task, sequence)
         except ValueError as exc:
             if task is None and "pass task=" in str(exc):
                 # The usual cause: a search or cross_validate without metadata routing.

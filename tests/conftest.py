@@ -4,6 +4,8 @@ from pathlib import Path
 import pytest
 import torch
 
+from tests.helpers import make_gait
+
 # Two cores: one torch thread per test process keeps timings sane and results deterministic.
 torch.set_num_threads(1)
 
@@ -19,3 +21,9 @@ def shared_datasets():
     if not SHARED_DATASETS.is_dir():
         pytest.skip(f"real datasets folder not found at {SHARED_DATASETS}")
     return SHARED_DATASETS
+
+
+@pytest.fixture(scope="session")
+def gait():
+    """Three synthetic gait tasks (labelled synthetic), two trials each: X, y, task, sequence."""
+    return make_gait()

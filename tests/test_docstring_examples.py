@@ -39,9 +39,10 @@ def _shows_usage(obj):
 def test_public_objects_have_examples():
     """Public classes and functions exported at package level show how they are used."""
     missing = []
+    # simulation: its names were checked as part of evaluation before they moved there.
     for package in ("skprospective", "skprospective.preprocessing", "skprospective.metrics",
-                    "skprospective.evaluation", "skprospective.datasets",
-                    "skprospective.deploy", "skprospective.nn"):
+                    "skprospective.evaluation", "skprospective.simulation",
+                    "skprospective.datasets", "skprospective.deploy", "skprospective.nn"):
         module = importlib.import_module(package)
         for name in getattr(module, "__all__", []):
             obj = getattr(module, name)

@@ -12,9 +12,9 @@ device_sensors=True)``) in two scenarios:
 
 Strategies: ``none``, ``replay``, and prospective rehearsal with a learned dynamics model g
 (the paper's) or the known kinematic coupling, each with horizon H = 1 (the paper's) and
-H = 10, each beside its matched-noise control (the same windows, with Gaussian noise of the
-same per-feature size as imagined minus original instead of the imagined samples). The last
-trial of every task is held out. Evaluation on it: open-loop R² (recorded windows) and
+H = 10, each beside its matched-noise control (``MatchedNoise``: the same windows, with
+Gaussian noise of the same per-feature size as imagined minus original instead of the
+imagined samples). The last trial of every task is held out. Evaluation on it: open-loop R² (recorded windows) and
 closed-loop R² over 40-step rollouts (0.8 s) in which every prediction is fed through the
 kinematic coupling into the next input, the step at which the error first exceeds half the
 target's standard deviation, and paired Wilcoxon signed-rank tests over seeds with a
@@ -58,21 +58,20 @@ N_SEGMENTS = 20
 LONG_H = 10
 BACKBONE = {"channels": 16}
 EPOCHS = 6
-# name -> (strategy, strategy_params); "kinematic" is replaced by the scenario's coupling.
+# name -> (strategy name in skprospective.strategies.STRATEGIES, its parameters);
+# "kinematic" is replaced by the scenario's coupling.
 CONFIGS = {
     "none": ("none", {}),
     "replay": ("replay", {}),
     "prospective g H1": ("prospective", {}),
-    "matched noise g H1": ("prospective", {"imagination": "matched_noise"}),
+    "matched noise g H1": ("matched_noise", {}),
     f"prospective g H{LONG_H}": ("prospective", {"horizon": LONG_H}),
-    f"matched noise g H{LONG_H}": ("prospective", {"horizon": LONG_H,
-                                                    "imagination": "matched_noise"}),
+    f"matched noise g H{LONG_H}": ("matched_noise", {"horizon": LONG_H}),
     "prospective kin H1": ("prospective", {"coupling": "kinematic"}),
-    "matched noise kin H1": ("prospective", {"coupling": "kinematic",
-                                             "imagination": "matched_noise"}),
+    "matched noise kin H1": ("matched_noise", {"coupling": "kinematic"}),
     f"prospective kin H{LONG_H}": ("prospective", {"coupling": "kinematic", "horizon": LONG_H}),
-    f"matched noise kin H{LONG_H}": ("prospective", {"coupling": "kinematic", "horizon": LONG_H,
-                                                      "imagination": "matched_noise"}),
+    f"matched noise kin H{LONG_H}": ("matched_noise", {"coupling": "kinematic",
+                                                       "horizon": LONG_H}),
 }
 PROSPECTIVE = [name for name in CONFIGS if name.startswith("prospective")]
 
@@ -111,6 +110,7 @@ def run_job(job):
 
     from skprospective import TaskIncrementalRegressor
     from skprospective.simulation import KinematicCoupling, closed_loop
+    from skprospective.strategies import STRATEGIES
 
     torch.set_num_threads(1)
     bunch, test, _ = load(scenario)
@@ -122,7 +122,7 @@ def run_job(job):
     for name, (strategy, params) in CONFIGS.items():
         params = {k: (coupling if v == "kinematic" else v) for k, v in params.items()}
         est = TaskIncrementalRegressor(
-            strategy=strategy, strategy_params=params, window=WINDOW, max_epochs=epochs,
+            strategy=STRATEGIES[strategy](**params), window=WINDOW, max_epochs=epochs,
             backbone_params=BACKBONE, random_state=seed,
         )
         start = time.perf_counter()

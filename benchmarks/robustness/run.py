@@ -1,6 +1,6 @@
 """Robustness and analysis benchmark on real treadmill gait data (EPIC OA08).
 
-Trains ProspectiveRehearsalRegressor and TaskIncrementalRegressor(strategy="replay")
+Trains ProspectiveRehearsalRegressor and TaskIncrementalRegressor(strategy=Replay())
 task-incrementally on five treadmill speeds (slow to fast), then runs the analyses of
 Dey et al. (TMLR 2025, Experiments section and appendix) on the held-out last 30 % of
 every speed: Gaussian-noise and FGSM sweeps, linear/MLP probes of the backbone
@@ -41,6 +41,7 @@ from skprospective.evaluation import (
     stability_table,
 )
 from skprospective.metrics import r2
+from skprospective.strategies import Replay
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get(
@@ -120,7 +121,7 @@ def main(argv=None):
     tasks = load(args.data)
     models = {
         "prospective": ProspectiveRehearsalRegressor(random_state=args.seed),
-        "replay": TaskIncrementalRegressor(strategy="replay", random_state=args.seed),
+        "replay": TaskIncrementalRegressor(strategy=Replay(), random_state=args.seed),
     }
     train_seconds = train(models, tasks)
 

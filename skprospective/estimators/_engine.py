@@ -16,7 +16,20 @@ from torch import nn
 
 
 class TrainingDivergedError(RuntimeError):
-    """The training loss became NaN or infinite."""
+    """The training loss became NaN or infinite; the estimator is left as it was.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skprospective import TaskIncrementalRegressor, TrainingDivergedError
+    >>> X = np.random.default_rng(0).normal(size=(200, 2)); y = 1e30 * X[:, 0]
+    >>> est = TaskIncrementalRegressor(window=4, max_epochs=2, lr=1e3, random_state=0)
+    >>> try:
+    ...     est.fit(X, y)
+    ... except TrainingDivergedError:
+    ...     print("diverged; fitted:", hasattr(est, "module_"))
+    diverged; fitted: False
+    """
 
 
 class TensorBatches:
@@ -69,7 +82,7 @@ class StrategyHooks(Callback):
                 f"The training loss became {loss.item()} at epoch {len(net.history)} "
                 f"{self.describe}. The optimiser diverged: lower `lr` (now {net.lr}), "
                 "or check the inputs for extreme values; for regularisation strategies, "
-                "a smaller penalty weight in `strategy_params` also helps."
+                "a smaller penalty weight (e.g. `strategy__ewc_lambda`) also helps."
             )
         if self.strategy is not None:
             self.strategy.on_step(net.module_)

@@ -1,30 +1,40 @@
 """Saving and loading fitted estimators without pickle.
 
-A model file is a ``torch.save`` archive of plain values and tensors only:
-the estimator's class name and parameters, its fitted statistics, the network
-and strategy weights, and the rehearsal buffer. :func:`load_model` reads it with
-``torch.load(weights_only=True)``, which refuses to run code from the file, so a
-model from an untrusted source cannot execute anything when loaded (it can still
-predict badly: validate it before it drives a device).
+A model file is a ``torch.save`` archive of plain values and tensors only: the
+estimator's class name and parameters (a strategy object as its class name and
+parameters), its fitted statistics, and the ``state_dict()`` of the network, the
+strategy and the rehearsal reservoir. :func:`load_model` reads it with
+``torch.load(weights_only=True)``, which refuses to run code from the file, so a model
+from an untrusted source cannot execute anything when loaded (it can still predict
+badly: validate it before it drives a device).
 """
 
 import warnings
 
 import numpy as np
 import torch
+from sklearn.utils.validation import check_is_fitted
+
+from ..strategies import STRATEGIES, Strategy
+from ._base import SCALING
+from ._prospective import ProspectiveRehearsalRegressor
+from ._task_incremental import TaskIncrementalRegressor
 
 FORMAT = "skprospective-model"
 VERSION = 1
 
+ESTIMATORS = {cls.__name__: cls for cls in (TaskIncrementalRegressor,
+                                             ProspectiveRehearsalRegressor)}
+_STRATEGY_CLASSES = {cls.__name__: cls for cls in STRATEGIES.values()}
 
-def _estimator_classes():
-    from ._prospective import ProspectiveRehearsalRegressor
-    from ._task_incremental import TaskIncrementalRegressor
 
-    return {
-        "TaskIncrementalRegressor": TaskIncrementalRegressor,
-        "ProspectiveRehearsalRegressor": ProspectiveRehearsalRegressor,
-    }
+def _without_coupling(params, what):
+    if params.get("coupling") is not None:
+        warnings.warn(f"A coupling object is not saved (only plain values are); {what} is "
+                      "reset to None, so later partial_fit calls imagine with learned "
+                      "dynamics models.", UserWarning, stacklevel=4)
+        params["coupling"] = None
+    return params
 
 
 def _plain_params(estimator):
@@ -33,16 +43,76 @@ def _plain_params(estimator):
         warnings.warn("callbacks are not saved with the model; they are reset to None.",
                       UserWarning, stacklevel=3)
         params["callbacks"] = None
-    if params.get("coupling") is not None:
-        warnings.warn("A coupling object is not saved (only plain values are); coupling is "
-                      "reset to None, so later partial_fit calls imagine with learned "
-                      "dynamics models.", UserWarning, stacklevel=3)
-        params["coupling"] = None
+    _without_coupling(params, "coupling")
     if not (params.get("random_state") is None or isinstance(params["random_state"], int)):
         warnings.warn("A RandomState instance is not saved; random_state is reset to None.",
                       UserWarning, stacklevel=3)
         params["random_state"] = None
+    strategy = params.get("strategy")
+    if isinstance(strategy, Strategy):
+        name = type(strategy).__name__
+        if _STRATEGY_CLASSES.get(name) is not type(strategy):
+            raise TypeError(f"save_model supports the strategies of skprospective.strategies, "
+                            f"not {name}.")
+        params["strategy"] = {"class": name, "params": _without_coupling(
+            strategy.get_params(deep=False), "the strategy's coupling")}
     return params
+
+
+def _restored_params(params):
+    strategy = params.get("strategy")
+    if isinstance(strategy, dict):
+        params = {**params, "strategy": _STRATEGY_CLASSES[strategy["class"]](
+            **strategy["params"])}
+    return params
+
+
+def fitted_state(estimator):
+    """Plain values and tensors that restore a fitted estimator (see :func:`save_model`)."""
+    check_is_fitted(estimator)
+    state = {
+        "tasks": list(estimator.tasks_),
+        "n_features_in": estimator.n_features_in_,
+        "n_outputs": estimator.n_outputs_,
+        "y_1d": estimator._y_1d,
+        "n_runs": len(estimator.history_),
+        "scaling": [torch.as_tensor(np.asarray(getattr(estimator, k), dtype=np.float64))
+                    for k in SCALING],
+        "module": estimator.module_.state_dict(),
+        "strategy": estimator.strategy_.state_dict(),
+        "buffer": None if estimator.buffer_ is None else estimator.buffer_.state_dict(),
+        "rehearsal": {
+            "labels": list(estimator.rehearsal_samples_),
+            "samples": [list(v) for v in estimator.rehearsal_samples_.values()],
+        },
+    }
+    if hasattr(estimator, "feature_names_in_"):
+        state["feature_names_in"] = [str(f) for f in estimator.feature_names_in_]
+    return state
+
+
+def restore_fitted_state(estimator, state):
+    """Make an unfitted ``estimator`` the fitted one :func:`fitted_state` described."""
+    estimator.n_features_in_ = state["n_features_in"]
+    if "feature_names_in" in state:
+        estimator.feature_names_in_ = np.asarray(state["feature_names_in"], dtype=object)
+    estimator.n_outputs_ = state["n_outputs"]
+    estimator._y_1d = state["y_1d"]
+    scaling = [t.numpy() for t in state["scaling"]]
+    estimator._initialize(None, None, estimator._seed(), scaling=scaling)
+    for label in state["tasks"]:
+        estimator._task_index(label)
+    estimator.module_.load_state_dict(state["module"])
+    estimator.module_.eval()
+    estimator.strategy_.load_state_dict(state["strategy"], estimator.module_)
+    if state["buffer"] is not None:
+        estimator.buffer_.load_state_dict(state["buffer"])
+    estimator.rehearsal_samples_ = {
+        label: tuple(v)
+        for label, v in zip(state["rehearsal"]["labels"], state["rehearsal"]["samples"])
+    }
+    estimator.history_ = [None] * state["n_runs"]
+    return estimator
 
 
 def save_model(estimator, path):
@@ -53,6 +123,7 @@ def save_model(estimator, path):
     estimator : TaskIncrementalRegressor or ProspectiveRehearsalRegressor
         Fitted.
     path : str or path-like
+        Where to write the file.
 
     Examples
     --------
@@ -66,15 +137,15 @@ def save_model(estimator, path):
     True
     """
     name = type(estimator).__name__
-    if name not in _estimator_classes():
-        raise TypeError(f"save_model supports {sorted(_estimator_classes())}, not {name}.")
+    if ESTIMATORS.get(name) is not type(estimator):
+        raise TypeError(f"save_model supports {sorted(ESTIMATORS)}, not {name}.")
     torch.save(
         {
             "format": FORMAT,
             "version": VERSION,
             "class": name,
             "params": _plain_params(estimator),
-            "state": estimator._get_fitted_state(),
+            "state": fitted_state(estimator),
         },
         path,
     )
@@ -86,6 +157,7 @@ def load_model(path):
     Parameters
     ----------
     path : str or path-like
+        A file written by :func:`save_model`.
 
     Returns
     -------
@@ -104,11 +176,5 @@ def load_model(path):
         raise ValueError(
             f"{path} was written by a newer skprospective (format {archive['version']})."
         )
-    estimator = _estimator_classes()[archive["class"]](**archive["params"])
-    estimator._set_fitted_state(archive["state"])
-    return estimator
-
-
-def to_tensor(array):
-    """Float64 tensor of a numpy array (for the archive)."""
-    return torch.as_tensor(np.asarray(array, dtype=np.float64))
+    estimator = ESTIMATORS[archive["class"]](**_restored_params(archive["params"]))
+    return restore_fitted_state(estimator, archive["state"])

@@ -2,10 +2,7 @@
 
 import numpy as np
 
-
-def as_label(value):
-    """A task label as a plain, hashable Python value."""
-    return value.item() if isinstance(value, np.generic) else value
+from .._utils import as_label
 
 
 def task_array(task, n_samples, default=0):
@@ -43,14 +40,6 @@ def runs(tasks, sequence):
     if sequence is not None:
         change[1:] |= sequence[1:] != sequence[:-1]
     return np.cumsum(change)
-
-
-def ordered_unique(labels):
-    """Unique labels in order of first appearance."""
-    seen = {}
-    for label in labels:
-        seen.setdefault(label, None)
-    return list(seen)
 
 
 def split_sizes(n_samples, validation_fraction, window, label):

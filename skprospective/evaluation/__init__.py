@@ -1,19 +1,17 @@
-"""Evaluation: continual-learning protocols, closed-loop rollouts, robustness sweeps, distribution shift, probes, gait stability, statistics."""
+"""Evaluation: continual-learning protocols, robustness (noise, FGSM), distribution shift,
+probes, gait stability, statistics and plots."""
 
-from ..simulation import ClosedLoopResult, KinematicCoupling, LearnedCoupling, closed_loop
-from .plots import plot_stage_curves, plot_task_matrix
-from .probes import contiguous_folds, probe
-from .protocols import ContinualResult, split_task, task_holdout_split, task_incremental
-from .robustness import fgsm_sweep, noise_sweep, plot_robustness
-from .shift import js_distance, plot_shift_trend, shift_trend
-from .stability import lyapunov_exponents, stability_table
-from .statistics import Comparison, compare, compare_many, stars
+from ._fgsm import FGSM
+from ._plots import plot_stage_curves, plot_task_matrix
+from ._probes import contiguous_folds, probe
+from ._protocols import ContinualResult, split_task, task_holdout_split, task_incremental
+from ._robustness import fgsm_sweep, noise_sweep, plot_robustness
+from ._shift import js_distance, plot_shift_trend, shift_trend
+from ._stability import lyapunov_exponents, stability_table
+from ._statistics import Comparison, compare, compare_many, stars
 
 __all__ = [
-    "ClosedLoopResult",
-    "KinematicCoupling",
-    "LearnedCoupling",
-    "closed_loop",
+    "FGSM",
     "Comparison",
     "ContinualResult",
     "compare",

@@ -1,22 +1,25 @@
-"""Torch modules: backbones, task heads and the prospective dynamics model.
+"""Torch modules: backbones, task heads, the prospective dynamics model, progressive columns.
 
 Nothing here knows about scikit-learn.
 """
 
-from .backbones import BACKBONES, make_backbone
-from .dynamics import DynamicsModel
-from .heads import FeedForwardHead, MultiTaskNet
-from .lstm import LSTMBackbone
-from .mlp import LinearBackbone, MLPBackbone
-from .pnn import ProgressiveColumns
-from .sizing import backbone_parameter_table, count_parameters, size_backbone
-from .tcn import TCNBackbone
-from .transformer import TransformerBackbone
+from ._backbones import BACKBONES, get_backbone_class, make_backbone
+from ._dynamics import DynamicsModel
+from ._heads import FeedForwardHead, MultiTaskNet
+from ._inference import InferenceModule
+from ._lstm import LSTMBackbone
+from ._mlp import LinearBackbone, MLPBackbone
+from ._pnn import LATERALS, ProgressiveColumns
+from ._sizing import backbone_parameter_table, count_parameters, size_backbone
+from ._tcn import TCNBackbone
+from ._transformer import TransformerBackbone
 
 __all__ = [
     "BACKBONES",
+    "LATERALS",
     "DynamicsModel",
     "FeedForwardHead",
+    "InferenceModule",
     "LSTMBackbone",
     "LinearBackbone",
     "MLPBackbone",
@@ -26,6 +29,7 @@ __all__ = [
     "TransformerBackbone",
     "backbone_parameter_table",
     "count_parameters",
+    "get_backbone_class",
     "make_backbone",
     "size_backbone",
 ]

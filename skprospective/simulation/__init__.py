@@ -4,11 +4,13 @@ On open-loop recordings nothing reacts to a prediction. Here the device's own se
 (:func:`skprospective.datasets.residual_limb` with ``device_sensors=True``) follow the
 commanded angle through a coupling, so a model's errors change what it sees next and can
 compound (Dey et al., TMLR 2025, the theorem on compounding errors).
+:func:`angle_sensitivity` tells whether a dynamics model or coupling responds to the
+commanded angle at all.
 """
 
-from ..rehearsal import DynamicsSensitivity, angle_sensitivity
-from .couplings import KinematicCoupling, LearnedCoupling, dynamics_transitions
-from .rollout import ClosedLoopResult, closed_loop
+from ._couplings import KinematicCoupling, LearnedCoupling, dynamics_transitions
+from ._rollout import ClosedLoopResult, closed_loop
+from ._sensitivity import DynamicsSensitivity, angle_sensitivity
 
 __all__ = [
     "ClosedLoopResult",

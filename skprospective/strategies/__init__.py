@@ -1,52 +1,45 @@
-"""Continual-learning strategies, each behind the :class:`Strategy` interface.
+"""Continual-learning strategies: estimator-like objects behind one small interface.
 
-``TaskIncrementalRegressor(strategy=name, strategy_params={...})`` builds
-``STRATEGIES[name](**strategy_params)``:
+Pass an object, ``TaskIncrementalRegressor(strategy=EWC(ewc_lambda=10))``, or its short
+name, ``strategy="ewc"`` (the object with its defaults):
 
 ========================  =====================================================
-``"none"``                plain fine-tuning on each new task (:class:`Strategy`)
+``"none"``                plain fine-tuning on each new task (:class:`FineTuning`)
 ``"replay"``              experience replay of original windows (:class:`Replay`)
 ``"prospective"``         prospective rehearsal (:class:`Prospective`)
+``"matched_noise"``       its control: noise sized like imagined - original (:class:`MatchedNoise`)
+``"noise"``               Gaussian-noise rehearsal (:class:`GaussianNoiseRehearsal`)
 ``"ewc"``                 elastic weight consolidation (:class:`EWC`)
 ``"si"``                  synaptic intelligence (:class:`SI`)
 ``"gem"``                 gradient episodic memory (:class:`GEM`)
 ``"pnn"``                 progressive columns (:class:`PNN`)
-``"noise"``               Gaussian-noise rehearsal (:class:`GaussianNoiseRehearsal`)
-``"matched_noise"``       noise sized like imagined - original (:class:`MatchedNoise`)
 ========================  =====================================================
+
+A strategy's parameters are reachable by searches as ``strategy__<name>``; write a new
+strategy by subclassing :class:`Strategy` and overriding the hooks it needs.
 """
 
-from .base import Strategy, TaskData
-from .ewc import EWC
-from .gem import GEM
-from .noise import GaussianNoiseRehearsal
-from .pnn import PNN
-from .prospective import MatchedNoise, Prospective
-from .replay import Replay
-from .si import SI
+from ._base import FineTuning, Strategy, TaskData, quadratic_penalty
+from ._ewc import EWC, per_sample_fisher
+from ._gem import GEM, project_gradient
+from ._noise import GaussianNoiseRehearsal
+from ._pnn import PNN
+from ._prospective import MatchedNoise, Prospective
+from ._replay import Replay
+from ._si import SI
 
+#: Strategy classes by their short name (``strategy="<name>"``).
 STRATEGIES = {
-    "none": Strategy,
+    "none": FineTuning,
     "replay": Replay,
     "prospective": Prospective,
+    "matched_noise": MatchedNoise,
+    "noise": GaussianNoiseRehearsal,
     "ewc": EWC,
     "si": SI,
     "gem": GEM,
     "pnn": PNN,
-    "noise": GaussianNoiseRehearsal,
-    "matched_noise": MatchedNoise,
 }
-
-
-def make_strategy(name, params=None):
-    """Instantiate the strategy called ``name`` with its ``params`` dict."""
-    if name not in STRATEGIES:
-        raise ValueError(f"Unknown strategy {name!r}; choose one of {sorted(STRATEGIES)}.")
-    try:
-        return STRATEGIES[name](**(params or {}))
-    except TypeError as exc:
-        raise ValueError(f"Invalid strategy_params for strategy {name!r}: {exc}") from None
-
 
 __all__ = [
     "EWC",
@@ -54,11 +47,14 @@ __all__ = [
     "PNN",
     "SI",
     "STRATEGIES",
+    "FineTuning",
     "GaussianNoiseRehearsal",
     "MatchedNoise",
     "Prospective",
     "Replay",
     "Strategy",
     "TaskData",
-    "make_strategy",
+    "per_sample_fisher",
+    "project_gradient",
+    "quadratic_penalty",
 ]

@@ -4,9 +4,7 @@ import numpy as np
 import pytest
 from can.interfaces.virtual import VirtualBus
 
-from skprospective import TaskIncrementalRegressor
-
-WINDOW = 8
+from tests.helpers import incremental
 
 
 def gait_series(n=400, n_features=3, seed=0):
@@ -29,7 +27,7 @@ def series():
 def knee_ankle_model(series):
     """Two outputs (knee, ankle), two tasks learned one after the other."""
     X, y = series
-    est = TaskIncrementalRegressor(window=WINDOW, max_epochs=2, random_state=0)
+    est = incremental()
     est.partial_fit(X[:200], y[:200], task="walk")
     est.partial_fit(X[200:], y[200:], task="stairs")
     return est
@@ -39,7 +37,7 @@ def knee_ankle_model(series):
 def ankle_model(series):
     """One task, 1-D target (ankle only)."""
     X, y = series
-    return TaskIncrementalRegressor(window=WINDOW, max_epochs=2, random_state=0).fit(X, y[:, 1])
+    return incremental().fit(X, y[:, 1])
 
 
 @pytest.fixture

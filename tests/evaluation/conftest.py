@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+from tests.helpers import incremental
+
 
 def two_task_sines(n_per_task=300, seed=0):
     """Two locomotion-like 'tasks' (cadence and amplitude differ); synthetic."""
@@ -18,10 +20,8 @@ def two_task_sines(n_per_task=300, seed=0):
 @pytest.fixture(scope="session")
 def fitted_deep():
     """A real, tiny TaskIncrementalRegressor learned on two tasks one after another."""
-    from skprospective import TaskIncrementalRegressor
-
     X, y, task = two_task_sines()
-    est = TaskIncrementalRegressor(window=8, max_epochs=3, random_state=0)
+    est = incremental(max_epochs=3)
     for label in (0, 1):
         est.partial_fit(X[task == label], y[task == label], task=label)
     return est, X, y, task

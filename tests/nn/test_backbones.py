@@ -1,4 +1,5 @@
-"""Shared backbones: shapes, causality, dependence on the window, gradients, determinism."""
+"""The backbone registry and what every backbone shares: shapes, causality, dependence on the
+window, gradients, determinism, dropout and tracing."""
 
 import warnings
 
@@ -8,38 +9,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from torch import nn
 
-from skprospective.nn import lstm, tcn, transformer
-from skprospective.nn.backbones import BACKBONES, get_backbone_class, make_backbone
-
-NAMES = ["tcn", "lstm", "transformer", "mlp", "linear"]
-
-# Small widths keep every test fast; the default sizes get their own shape test.
-SMALL = {
-    "tcn": {"channels": 6, "n_blocks": 2},
-    "lstm": {"hidden_size": 6, "out_features": 4},
-    "transformer": {"d_model": 8, "nhead": 2, "num_layers": 2},
-    "mlp": {"hidden": 10, "out_features": 6},
-    "linear": {"out_features": 5},
-}
-
-
-def tcn_receptive_field(n_blocks=3, kernel_size=3):
-    """As documented in TCNBackbone: two causal convs per block, dilations 1, 2, 4, ..."""
-    return 1 + 2 * (kernel_size - 1) * (2**n_blocks - 1)
-
-
-def sequence_outputs(net, x):
-    """Per-position outputs of the backbones that compute one per window row."""
-    if isinstance(net, tcn.TCNBackbone):
-        # TCNBackbone has no forward_sequence; its blocks are the per-position map.
-        return net.blocks(x.transpose(1, 2)).transpose(1, 2)
-    return net.forward_sequence(x)
+from skprospective.nn import (
+    BACKBONES,
+    TCNBackbone,
+    TransformerBackbone,
+    get_backbone_class,
+    make_backbone,
+)
+from tests.nn.helpers import NAMES, SMALL, changed_positions, sequence_outputs
 
 
 def test_registry_holds_the_five_backbones():
     assert list(BACKBONES) == NAMES
-    assert BACKBONES["tcn"] is tcn.TCNBackbone
-    assert get_backbone_class("transformer") is transformer.TransformerBackbone
+    assert BACKBONES["tcn"] is TCNBackbone
+    assert get_backbone_class("transformer") is TransformerBackbone
 
 
 @pytest.mark.parametrize("name", ["gru", "TCN", "", None])
@@ -86,47 +69,11 @@ def test_per_position_outputs_are_causal(name, kwargs):
     assert torch.equal(net(x), net.proj(base[:, -1]) if name == "lstm" else base[:, -1])
 
 
-def test_transformer_is_causal_in_eval_mode_fast_path():
-    # Without grad, torch takes its fused encoder path: it must honour the mask too.
-    torch.manual_seed(0)
-    net = make_backbone("transformer", 3, 16, **SMALL["transformer"]).eval()
-    x = torch.randn(4, 16, 3)
-    perturbed = x.clone()
-    perturbed[:, 9] += 1.0
-    with torch.no_grad():
-        base, out = net.forward_sequence(x), net.forward_sequence(perturbed)
-    assert torch.equal(out[:, :9], base[:, :9])
-    assert not torch.equal(out[:, 9], base[:, 9])
-
-
-def changed_positions(net, window, n_features):
-    """Window rows whose perturbation changes the (last-row) feature vector."""
-    x = torch.randn(6, window, n_features)
-    base = net(x)
-    changed = []
-    for p in range(window):
-        perturbed = x.clone()
-        perturbed[:, p] += torch.randn(6, n_features)
-        if not torch.equal(net(perturbed), base):
-            changed.append(p)
-    return changed
-
-
 @pytest.mark.parametrize("name", ["lstm", "transformer", "mlp", "linear"])
 def test_feature_depends_on_every_window_row(name):
     torch.manual_seed(0)
     net = make_backbone(name, 3, 12, **SMALL[name])
     assert changed_positions(net, 12, 3) == list(range(12))
-
-
-def test_tcn_feature_depends_exactly_on_its_receptive_field():
-    # With the defaults (3 blocks, kernel 3) the receptive field is 29 < window 32:
-    # the three oldest rows of a 32-window are ignored, exactly.
-    torch.manual_seed(0)
-    net = make_backbone("tcn", 12, 32)
-    field = tcn_receptive_field()
-    assert field == 29
-    assert changed_positions(net, 32, 12) == list(range(32 - field, 32))
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -173,53 +120,6 @@ def test_dropout_only_built_when_asked(name):
     assert not torch.equal(noisy(x), noisy(x))  # training mode: stochastic
     noisy.eval()
     assert torch.equal(noisy(x), noisy(x))
-
-
-def test_lstm_single_layer_dropout_does_not_warn(recwarn):
-    lstm.LSTMBackbone(3, 8, hidden_size=4, dropout=0.2)
-    assert not [w for w in recwarn if "dropout" in str(w.message)]
-
-
-def test_lstm_projection_sets_out_features():
-    net = lstm.LSTMBackbone(3, 8, hidden_size=6, out_features=2)
-    assert net.out_features == 2
-    assert net(torch.zeros(1, 8, 3)).shape == (1, 2)
-    assert lstm.LSTMBackbone(3, 8, hidden_size=6).out_features == 6
-
-
-def test_transformer_shorter_input_aligned_to_present_and_longer_rejected():
-    torch.manual_seed(0)
-    net = transformer.TransformerBackbone(3, 8, d_model=8, nhead=2, positional="learned")
-    assert net(torch.randn(2, 5, 3)).shape == (2, 8)
-    # The present row gets the same (last) encoding whatever the length.
-    x = torch.randn(1, 1, 3)
-    expected = net.encoder(net.input_proj(x) + net.position[-1:])
-    assert torch.allclose(net(x), expected[:, -1])
-    with pytest.raises(ValueError, match="more than window"):
-        net(torch.randn(2, 9, 3))
-
-
-def test_transformer_rejects_bad_configuration():
-    with pytest.raises(ValueError, match="multiple of nhead"):
-        transformer.TransformerBackbone(3, 8, d_model=10, nhead=4)
-    with pytest.raises(ValueError, match="positional"):
-        transformer.TransformerBackbone(3, 8, positional="rotary")
-
-
-def test_sinusoidal_encoding_values():
-    enc = transformer.sinusoidal_encoding(4, 5)  # odd width: last column is a sine
-    assert torch.allclose(enc[0], torch.tensor([0.0, 1.0, 0.0, 1.0, 0.0]))
-    assert torch.allclose(enc[:, 0], torch.sin(torch.arange(4.0)))
-    assert torch.allclose(enc[:, 1], torch.cos(torch.arange(4.0)))
-
-
-@pytest.mark.parametrize("name", ["mlp", "linear"])
-def test_flat_backbones_reject_other_window_shapes(name):
-    net = make_backbone(name, 3, 8, **SMALL[name])
-    with pytest.raises(ValueError, match=r"\(batch, 8, 3\)"):
-        net(torch.zeros(2, 7, 3))
-    with pytest.raises(ValueError, match=r"\(batch, 8, 3\)"):
-        net(torch.zeros(2, 8, 4))
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -7,13 +7,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from torch import nn
 
-from skprospective.nn.backbones import make_backbone
-from skprospective.nn.sizing import (
-    WIDTH_PARAMETERS,
+from skprospective.nn import (
     backbone_parameter_table,
     count_parameters,
+    make_backbone,
     size_backbone,
 )
+from skprospective.nn._sizing import WIDTH_PARAMETERS
 
 MATCHED = ["tcn", "lstm", "transformer", "mlp"]
 SHAPES = [(12, 32), (4, 16), (6, 64), (1, 8), (24, 50)]

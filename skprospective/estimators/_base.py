@@ -1,0 +1,735 @@
+"""The private base of the task-incremental estimators: parameters, fit template, rollback.
+
+Follows scikit-learn's ``_BaseRidge`` -> ``Ridge``: :class:`_BaseTaskIncremental` holds
+everything the estimators share (the common parameters and their constraints, ``fit`` /
+``partial_fit`` / ``predict``, the rollback of a failed fit and the two training
+procedures); a subclass adds its own parameters and says which strategy it trains with
+(:meth:`_BaseTaskIncremental._make_strategy`).
+
+A subclass's ``__init__`` names only its own parameters and passes the rest on with
+``**kwargs``; :meth:`_BaseTaskIncremental.__init_subclass__` gives it the full signature
+(its own parameters, then the base's as keyword-only) and the shared parameter
+documentation, so ``get_params``, ``clone``, ``repr`` and the docs see every parameter
+while each is written once.
+"""
+
+import copy
+import inspect
+import warnings
+from abc import ABCMeta, abstractmethod
+from functools import partial
+from numbers import Integral, Real
+
+import numpy as np
+import torch
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.utils import TransformerTags, check_random_state
+from sklearn.utils._param_validation import Interval, StrOptions
+from sklearn.utils.validation import check_is_fitted, validate_data
+
+from .._utils import ordered_unique, safe_scale
+from ..metrics import r2
+from ..nn import BACKBONES, InferenceModule, MultiTaskNet, make_backbone
+from ..preprocessing import causal_window_indices
+from ..rehearsal import TaskBalancedReservoir
+from ._engine import OPTIMIZERS, train_module
+from ._task_data import prepare_task, split_tasks
+from ._validation import check_sequence, task_array
+
+_PREDICT_BATCH = 4096
+SCALING = ("x_mean_", "x_scale_", "y_mean_", "y_scale_")
+
+#: The parameters every task-incremental estimator shares, in numpydoc form. Subclass
+#: docstrings say ``%(base_parameters)s`` where they go.
+BASE_PARAMETERS = """\
+    backbone : {"tcn", "lstm", "transformer", "mlp", "linear"}, default="tcn"
+        Shared backbone ``f_s``.
+    backbone_params : dict, default=None
+        Keyword arguments of the backbone (e.g. ``{"channels": 32, "n_blocks": 3}``).
+    head : {"task", "shared"}, default="task"
+        One head per task, or a single head shared by all tasks (ablation).
+    head_hidden : int, default=32
+        Hidden width of each two-layer head.
+    window : int, default=32
+        Length of the causal window of sensor samples.
+    rehearsal_size : int, default=3000
+        Maximum number of rehearsal samples over all tasks (the paper's 3k),
+        shared equally between tasks.
+    validation_fraction : float, default=0.2
+        Final share of each task's samples (in time order) used for validation
+        (early stopping) and, by default, as the pool of rehearsal time steps.
+    rehearsal_pool : {"validation", "all"}, default="validation"
+        Which time steps of a task the reservoir samples from: the validation part
+        (Algorithm 1 of the paper) or all of the task's samples (as experience
+        replay usually does). On the EPIC anchor experiment (5 speeds, Adam) replay
+        ended at mean/worst R² 0.970/0.933 with ``"validation"`` and 0.976/0.963 with
+        ``"all"`` (``benchmarks/strategies/README.md``).
+    fit_mode : {"joint", "sequential"}, default="joint"
+        What :meth:`fit` does with several tasks. ``"joint"``: learn them together
+        (multitask learning; no strategy has anything to protect, so EWC/SI penalties
+        and GEM's projection never act). ``"sequential"``: learn them one after
+        another in order of first appearance, exactly as :meth:`partial_fit` on an
+        unfitted estimator, so that ``GridSearchCV``/``cross_validate`` over a
+        strategy's parameters tune and score the continual-learning behaviour (see
+        :func:`skprospective.evaluation.task_holdout_split` for a matching ``cv``).
+    batch_size : int, default=100
+        Mini-batch size of every training run.
+    max_epochs : int, default=30
+        Epochs per task (per training round for :meth:`fit`).
+    optimizer : {"adam", "sgd"}, default="adam"
+        ``"sgd"`` with ``lr=1e-4``, ``momentum=0.9`` and ``batch_size=100`` is the
+        paper's setting. Adam with ``lr=1e-3`` is the default because on the EPIC
+        treadmill data (5 speeds in sequence) it ended within 0.014 R² of a per-task
+        Ridge on every speed within 30 epochs per task, where the paper's SGD setting
+        with the same budget fell 0.114 short (``benchmarks/epic_floor/results.md``).
+        Targets are standardised, so SGD's effective step is ``1 / y_scale_**2`` of
+        the same ``lr`` on a loss in degrees².
+    lr : float, default=1e-3
+        Learning rate of the optimiser.
+    momentum : float, default=0.9
+        Momentum of ``"sgd"`` (unused by Adam).
+    weight_decay : float, default=0.0
+        L2 penalty (the optimiser's ``weight_decay``).
+    patience : int, default=10
+        Early-stopping patience in epochs on the validation loss.
+    callbacks : list of skorch callbacks, default=None
+        Passed to every skorch training run (one per task and round).
+    random_state : int, RandomState instance or None, default=None
+        Seeds weight initialisation, batch order and reservoir sampling.
+    verbose : int, default=0
+        1 prints skorch's epoch table, 2 adds a progress bar.
+"""
+
+#: The fitted attributes every task-incremental estimator has, in numpydoc form.
+BASE_ATTRIBUTES = """\
+    tasks_ : list
+        Task labels in the order they were first seen.
+    n_features_in_ : int
+        Number of sensor channels seen during the first fit.
+    feature_names_in_ : ndarray of str
+        Only when ``X`` had string column names.
+    n_outputs_ : int
+        Number of joint angles predicted.
+    module_ : MultiTaskNet
+        The fitted torch network (backbone and heads).
+    strategy_ : Strategy
+        The fitted strategy (a clone of the one configured).
+    buffer_ : TaskBalancedReservoir or None
+        Kept time steps of every task (scaled), None without rehearsal.
+    rehearsal_samples_ : dict
+        Task label -> (windows, targets) rehearsed when the next task is learned.
+    history_ : list of skorch History
+        One per training run.
+    x_mean_, x_scale_, y_mean_, y_scale_ : ndarray
+        Standardisation statistics.
+"""
+
+
+def _compose_signature(cls):
+    """``cls.__init__``'s own parameters, then every inherited one as keyword-only.
+
+    With a ``_strategy_class``, the own parameters are that strategy's constructor's.
+    """
+    source = cls._strategy_class.__init__ if cls._strategy_class else cls.__init__
+    own = inspect.signature(source)
+    params = [p if p.name == "self" or not cls._strategy_class else p.replace(kind=p.KEYWORD_ONLY)
+              for p in own.parameters.values() if p.kind is not p.VAR_KEYWORD]
+    names = {p.name for p in params}
+    for base in cls.__mro__[1:]:
+        init = base.__dict__.get("__init__")
+        if init is None:
+            continue
+        for p in inspect.signature(init).parameters.values():
+            if p.name not in names and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL):
+                params.append(p.replace(kind=p.KEYWORD_ONLY))
+                names.add(p.name)
+        if base is _BaseTaskIncremental:
+            break
+    return own.replace(parameters=params)
+
+
+def _docstring_section(doc, title):
+    """The body of the numpydoc section ``title`` of ``doc`` (up to the next section)."""
+    lines = doc.splitlines(keepends=True)
+
+    def is_header(i):
+        return (i + 1 < len(lines) and lines[i].strip() and set(lines[i + 1].strip()) == {"-"}
+                and len(lines[i + 1].strip()) >= 3)
+
+    start = next(i + 2 for i in range(len(lines)) if is_header(i) and lines[i].strip() == title)
+    end = next((i for i in range(start, len(lines)) if is_header(i)), len(lines))
+    return "".join(lines[start:end]).rstrip() + "\n"
+
+
+class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
+    """Shared parameters, fit template and training procedures (see the module docstring).
+
+    Subclasses implement :meth:`_make_strategy`.
+    """
+
+    _parameter_constraints: dict = {
+        "backbone": [StrOptions(set(BACKBONES))],
+        "backbone_params": [dict, None],
+        "head": [StrOptions({"task", "shared"})],
+        "head_hidden": [Interval(Integral, 1, None, closed="left")],
+        "window": [Interval(Integral, 1, None, closed="left")],
+        "rehearsal_size": [Interval(Integral, 0, None, closed="left")],
+        "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
+        "rehearsal_pool": [StrOptions({"validation", "all"})],
+        "fit_mode": [StrOptions({"joint", "sequential"})],
+        "batch_size": [Interval(Integral, 1, None, closed="left")],
+        "max_epochs": [Interval(Integral, 1, None, closed="left")],
+        "optimizer": [StrOptions(set(OPTIMIZERS))],
+        "lr": [Interval(Real, 0, None, closed="neither")],
+        "momentum": [Interval(Real, 0, 1, closed="left")],
+        "weight_decay": [Interval(Real, 0, None, closed="left")],
+        "patience": [Interval(Integral, 1, None, closed="left")],
+        "callbacks": [list, None],
+        "random_state": ["random_state"],
+        "verbose": ["verbose"],
+    }
+
+    @abstractmethod
+    def __init__(
+        self,
+        *,
+        backbone="tcn",
+        backbone_params=None,
+        head="task",
+        head_hidden=32,
+        window=32,
+        rehearsal_size=3000,
+        validation_fraction=0.2,
+        rehearsal_pool="validation",
+        fit_mode="joint",
+        batch_size=100,
+        max_epochs=30,
+        optimizer="adam",
+        lr=1e-3,
+        momentum=0.9,
+        weight_decay=0.0,
+        patience=10,
+        callbacks=None,
+        random_state=None,
+        verbose=0,
+    ):
+        self.backbone = backbone
+        self.backbone_params = backbone_params
+        self.head = head
+        self.head_hidden = head_hidden
+        self.window = window
+        self.rehearsal_size = rehearsal_size
+        self.validation_fraction = validation_fraction
+        self.rehearsal_pool = rehearsal_pool
+        self.fit_mode = fit_mode
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.optimizer = optimizer
+        self.lr = lr
+        self.momentum = momentum
+        self.weight_decay = weight_decay
+        self.patience = patience
+        self.callbacks = callbacks
+        self.random_state = random_state
+        self.verbose = verbose
+
+    #: A strategy class whose constructor parameters are the estimator's own parameters
+    #: (see ProspectiveRehearsalRegressor), or None.
+    _strategy_class = None
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "__init__" in cls.__dict__:
+            cls.__init__.__signature__ = _compose_signature(cls)
+        if cls.__doc__:
+            doc = (cls.__doc__.replace("    %(base_parameters)s\n", BASE_PARAMETERS)
+                   .replace("    %(base_attributes)s\n", BASE_ATTRIBUTES))
+            if cls._strategy_class is not None:
+                doc = doc.replace("    %(strategy_parameters)s\n",
+                                  _docstring_section(cls._strategy_class.__doc__, "Parameters"))
+            cls.__doc__ = doc
+
+    @abstractmethod
+    def _make_strategy(self):
+        """A fresh, validated and initialised strategy object for this estimator."""
+
+    @classmethod
+    def _get_test_params(cls, parameter_set="default"):
+        """Small budgets for the test suite.
+
+        ``"default"``: a few seconds for a few hundred samples per task;
+        ``"checks"``: scikit-learn's estimator checks (tiny random data sets).
+        """
+        if parameter_set == "checks":
+            return {"window": 3, "max_epochs": 2, "batch_size": 32, "random_state": 0}
+        return {"window": 8, "max_epochs": 2, "batch_size": 64, "random_state": 0}
+
+    # ------------------------------------------------------------------ public API
+
+    def fit(self, X, y, task=None, sequence=None):
+        """Learn all tasks, jointly or in sequence (``fit_mode``), from scratch.
+
+        ``fit_mode="joint"`` (default): each task's samples are split in time order;
+        the network is trained on all training parts plus the rehearsal samples drawn
+        from the validation parts. For strategies whose rehearsal samples depend on
+        the network (prospective), the dynamics models are fitted, the rehearsal
+        samples rebuilt with the trained network, and a second round of training
+        follows. ``fit_mode="sequential"``: the tasks are learned one after another
+        in order of first appearance, as by :meth:`partial_fit` on an unfitted
+        estimator (the same ``random_state`` gives the same model).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            Joint angle(s) at each sample.
+        task : label or array-like of shape (n_samples,), default=None
+            Task of each sample (None: a single task).
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample; windows never cross a change of id.
+
+        Returns
+        -------
+        self : object
+            The fitted estimator.
+        """
+        self._validate_params()
+        learn = self._fit_incremental if self.fit_mode == "sequential" else self._fit_joint
+        return self._guarded(learn, X, y, task, sequence, reset=True)
+
+    def partial_fit(self, X, y, task=None, sequence=None):
+        """Learn one task (or several, in order of first appearance) incrementally.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            Joint angle(s) at each sample.
+        task : label or array-like of shape (n_samples,), default=None
+            None means the single default task ``0``.
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample; windows never cross a change of id.
+
+        Returns
+        -------
+        self : object
+            The updated estimator.
+        """
+        first = not hasattr(self, "module_")
+        if first:
+            self._validate_params()
+        return self._guarded(self._fit_incremental, X, y, task, sequence, reset=first)
+
+    def predict(self, X, task=None, sequence=None):
+        """Predict the joint angle(s) of each sample from its causal window.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        task : label or array-like of shape (n_samples,), default=None
+            Which task head to use; may be None only when one task was learned
+            or the head is shared.
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample; windows never cross a change of id.
+
+        Returns
+        -------
+        y_pred : ndarray of shape (n_samples,) or (n_samples, n_outputs)
+            Predicted joint angle(s), in the units of ``y``.
+        """
+        windows, task_index = self._inference_inputs(X, task, sequence)
+        out = _batched(self.module_, windows, task_index)
+        out = out * self.y_scale_ + self.y_mean_
+        return out.ravel() if self._y_1d else out
+
+    def score(self, X, y, task=None, sequence=None, sample_weight=None):
+        """R² of :meth:`predict` over all samples (see :func:`skprospective.metrics.r2`).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            True joint angle(s).
+        task : label or array-like of shape (n_samples,), default=None
+            See :meth:`predict`.
+        sequence : array-like of shape (n_samples,), default=None
+            See :meth:`predict`.
+        sample_weight : None
+            Not supported; must be None.
+
+        Returns
+        -------
+        score : float
+            R² over all samples (uniform average over outputs).
+        """
+        if sample_weight is not None:
+            raise ValueError("sample_weight is not supported.")
+        return r2(y, self.predict(X, task=task, sequence=sequence))
+
+    def transform(self, X, task=None, sequence=None):
+        """Backbone features ``f_s(window)`` of each sample (e.g. for probes).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        task : label or array-like, default=None
+            Only used by task-aware backbones (``strategy="pnn"``); ignored otherwise.
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample.
+
+        Returns
+        -------
+        features : ndarray of shape (n_samples, n_hidden)
+            The shared backbone's output for each sample's window.
+        """
+        check_is_fitted(self)
+        need_task = self.module_.task_aware_backbone
+        windows, index = self._inference_inputs(X, task, sequence, need_task=need_task)
+        return _batched(self.module_.features, windows, index)
+
+    def fit_transform(self, X, y, task=None, sequence=None):
+        """:meth:`fit`, then the backbone features of ``X`` (see :meth:`transform`).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            Joint angle(s) at each sample.
+        task : label or array-like of shape (n_samples,), default=None
+            Task of each sample.
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample.
+
+        Returns
+        -------
+        features : ndarray of shape (n_samples, n_hidden)
+            The fitted backbone's output for each sample's window.
+        """
+        return self.fit(X, y, task=task, sequence=sequence).transform(X, sequence=sequence)
+
+    def input_gradient(self, X, y, task=None, sequence=None):
+        """Gradient of the summed squared error with respect to the raw input samples.
+
+        The error is measured on the standardised targets (``(y - y_mean_) /
+        y_scale_``), so with several outputs each counts in units of its own spread.
+        The gradient flows through the causal windows, so each raw sample gets the
+        sum of the gradients of every window it appears in. Used by
+        :class:`skprospective.evaluation.FGSM`.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        y : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            True joint angle(s).
+        task : label or array-like of shape (n_samples,), default=None
+            See :meth:`predict`.
+        sequence : array-like of shape (n_samples,), default=None
+            See :meth:`predict`.
+
+        Returns
+        -------
+        grad : ndarray of shape (n_samples, n_features)
+            Gradient of the loss with respect to each raw sample.
+        """
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float64, reset=False)
+        y = np.asarray(y, dtype=np.float64).reshape(len(X), -1)
+        task_index = torch.as_tensor(self._task_indices(task, len(X)))
+        idx = torch.as_tensor(
+            causal_window_indices(len(X), self.window, check_sequence(sequence, len(X))))
+        x_raw = torch.tensor(X, dtype=torch.float32, requires_grad=True)
+        scaled = (x_raw - torch.as_tensor(self.x_mean_, dtype=torch.float32)) / torch.as_tensor(
+            self.x_scale_, dtype=torch.float32
+        )
+        target = torch.as_tensor((y - self.y_mean_) / self.y_scale_, dtype=torch.float32)
+        with torch.enable_grad():
+            loss = ((self.module_(scaled[idx], task_index) - target) ** 2).sum()
+            (grad,) = torch.autograd.grad(loss, x_raw)
+        return grad.numpy().astype(np.float64)
+
+    def inference_module(self, task=None):
+        """A standalone torch module for deployment: raw windows -> raw predictions.
+
+        Parameters
+        ----------
+        task : label, default=None
+            The task head baked into the module.
+
+        Returns
+        -------
+        module : skprospective.nn.InferenceModule
+            In eval mode; ``forward`` takes a float32 tensor
+            ``(batch, window, n_features)`` of raw sensor values and returns
+            ``(batch, n_outputs)`` raw joint angles. Traceable with ``torch.jit.trace``.
+        """
+        check_is_fitted(self)
+        index = int(self._task_indices(task, 1)[0])
+        return InferenceModule(copy.deepcopy(self.module_), index,
+                               *(getattr(self, name) for name in SCALING)).eval()
+
+    # ---------------------------------------------------------------- internals
+
+    def _guarded(self, learn, X, y, task, sequence, reset):
+        """Run ``learn``; on any error restore the estimator as it was before."""
+        saved = {k: copy.deepcopy(v) for k, v in vars(self).items() if k.endswith("_")}
+        saved_private = {k: v for k, v in vars(self).items() if k.startswith("_y_")}
+        try:
+            X, y, tasks, sequence = self._check_training_data(X, y, task, sequence, reset)
+            with torch.random.fork_rng(devices=[]):
+                learn(X, y, tasks, sequence)
+        except BaseException:
+            for key in [k for k in vars(self) if k.endswith("_") or k.startswith("_y_")]:
+                delattr(self, key)
+            vars(self).update(saved)
+            vars(self).update(saved_private)
+            raise
+        return self
+
+    def _check_training_data(self, X, y, task, sequence, reset):
+        if reset:
+            for key in [k for k in vars(self) if k.endswith("_") and not k.startswith("__")]:
+                delattr(self, key)
+        X, y = validate_data(
+            self, X, y, reset=reset, multi_output=True, y_numeric=True, dtype=np.float64
+        )
+        y_1d = y.ndim == 1
+        y = y.reshape(len(y), -1)
+        if reset:
+            self._y_1d = y_1d
+            self.n_outputs_ = y.shape[1]
+        elif y.shape[1] != self.n_outputs_:
+            raise ValueError(
+                f"y has {y.shape[1]} output(s), but the estimator was fitted with "
+                f"{self.n_outputs_}."
+            )
+        tasks = task_array(task, len(X))
+        sequence = check_sequence(sequence, len(X))
+        return X, y, tasks, sequence
+
+    def _seed(self):
+        base = check_random_state(self.random_state).randint(np.iinfo(np.int32).max)
+        return int(base + 7919 * len(getattr(self, "history_", [])))
+
+    def _initialize(self, X_train, y_train, seed, scaling=None):
+        if scaling is None:
+            scaling = (X_train.mean(axis=0), safe_scale(X_train.std(axis=0)),
+                       y_train.mean(axis=0), safe_scale(y_train.std(axis=0)))
+        for name, value in zip(SCALING, scaling):
+            setattr(self, name, value)
+        torch.manual_seed(seed)
+        self.strategy_ = self._make_strategy()
+        backbone = self.strategy_.make_backbone(
+            partial(make_backbone, self.backbone, self.n_features_in_, self.window,
+                    **(self.backbone_params or {}))
+        )
+        self.module_ = MultiTaskNet(
+            backbone, self.n_outputs_, self.head_hidden, shared_head=self.head == "shared"
+        )
+        self.buffer_ = (
+            TaskBalancedReservoir(self.rehearsal_size, np.random.default_rng(seed))
+            if self.strategy_.uses_rehearsal
+            else None
+        )
+        self.rehearsal_samples_ = {}
+        self.tasks_ = []
+        self.history_ = []
+
+    def _prepare(self, split):
+        return prepare_task(
+            split, self._task_index(split.label),
+            scaling=tuple(getattr(self, name) for name in SCALING), window=self.window,
+            rehearsal_pool=self.rehearsal_pool, horizon=self.strategy_.rehearsal_horizon,
+        )
+
+    def _task_index(self, label):
+        if label not in self.tasks_:
+            self.tasks_.append(label)
+            self.module_.add_task()
+            self.strategy_.add_task(self.module_, len(self.tasks_) - 1)
+        return self.tasks_.index(label)
+
+    def _train(self, windows, task_index, targets, valid, describe):
+        history = train_module(
+            self.module_,
+            {"windows": windows, "task": task_index},
+            targets,
+            valid=valid,
+            optimizer=self.optimizer,
+            lr=self.lr,
+            momentum=self.momentum,
+            weight_decay=self.weight_decay,
+            batch_size=self.batch_size,
+            max_epochs=self.max_epochs,
+            patience=self.patience,
+            strategy=self.strategy_,
+            callbacks=self.callbacks,
+            verbose=self.verbose,
+            describe=describe,
+        )
+        self.history_.append(history)
+
+    def _train_auxiliary(self, module, X, y, **kwargs):
+        """The project's training loop for the strategies' auxiliary models."""
+        kwargs.setdefault("patience", self.patience)
+        return train_module(module, X, y, verbose=0, **kwargs)
+
+    def _rehearsal_for(self, exclude):
+        """Stored rehearsal windows, targets and task indices of all tasks but ``exclude``."""
+        windows, targets, index = [], [], []
+        if not self.strategy_.trains_on_rehearsal:
+            return windows, targets, index
+        for label, (w, t) in self.rehearsal_samples_.items():
+            if label in exclude:
+                continue
+            windows.append(w)
+            targets.append(t)
+            index.append(torch.full((len(w),), self.tasks_.index(label), dtype=torch.long))
+        return windows, targets, index
+
+    def _rebuild_rehearsal(self, generator):
+        """Refill every task's rehearsal samples with the current network."""
+        if self.buffer_ is None:
+            return
+        if self.buffer_.quota() == 0:
+            warnings.warn(
+                f"rehearsal_size={self.rehearsal_size} is smaller than the number of tasks "
+                f"({len(self.buffer_.items)}): every task's share of the rehearsal budget "
+                "is 0, so nothing is rehearsed. Raise rehearsal_size.",
+                UserWarning, stacklevel=4,
+            )
+        self.buffer_.rebalance(self.strategy_.rehearsal_steps(self.buffer_.quota()))
+        self.module_.eval()
+        for label, items in self.buffer_.items.items():
+            self.rehearsal_samples_[label] = self.strategy_.rehearsal(
+                self.module_, self.tasks_.index(label), items, self.buffer_.quota(label),
+                generator,
+            )
+
+    def _offer(self, label, prepared):
+        if self.buffer_ is not None:
+            self.buffer_.add(label, prepared.pool_windows, prepared.pool_targets,
+                             **prepared.data.buffer_extras)
+
+    def _fit_incremental(self, X, y, tasks, sequence):
+        splits = split_tasks(X, y, tasks, sequence, self.validation_fraction, self.window)
+        for split in splits:
+            seed = self._seed()
+            torch.manual_seed(seed)
+            generator = np.random.default_rng(seed)
+            if not hasattr(self, "module_"):
+                self._initialize(split.X[:split.n_train], split.y[:split.n_train], seed)
+            prepared = self._prepare(split)
+            data = prepared.data
+            self.strategy_.begin_task(self.module_, data, generator)
+            windows, targets, index = self._rehearsal_for(exclude={split.label})
+            task_index = torch.full((len(data.windows),), data.index, dtype=torch.long)
+            valid = (
+                {"windows": prepared.valid_windows,
+                 "task": torch.full((len(prepared.valid_windows),), data.index,
+                                    dtype=torch.long)},
+                prepared.valid_targets,
+            )
+            self._train(
+                torch.cat([data.windows, *windows]),
+                torch.cat([task_index, *index]),
+                torch.cat([data.targets, *targets]),
+                valid,
+                describe=f"while learning task {split.label!r}",
+            )
+            self.strategy_.end_task(self.module_, data, self._train_auxiliary, generator)
+            self._offer(split.label, prepared)
+            self._rebuild_rehearsal(generator)
+
+    def _fit_joint(self, X, y, tasks, sequence):
+        splits = split_tasks(X, y, tasks, sequence, self.validation_fraction, self.window)
+        seed = self._seed()
+        torch.manual_seed(seed)
+        generator = np.random.default_rng(seed)
+        train_X = np.concatenate([s.X[:s.n_train] for s in splits])
+        train_y = np.concatenate([s.y[:s.n_train] for s in splits])
+        self._initialize(train_X, train_y, seed)
+        prepared = []
+        for split in splits:
+            part = self._prepare(split)
+            prepared.append(part)
+            self._offer(split.label, part)
+        self._rebuild_rehearsal(generator)
+        datas = [p.data for p in prepared]
+        valid = (
+            {"windows": torch.cat([p.valid_windows for p in prepared]),
+             "task": torch.cat([torch.full((len(p.valid_targets),), p.data.index,
+                                           dtype=torch.long) for p in prepared])},
+            torch.cat([p.valid_targets for p in prepared]),
+        )
+
+        def train_round(describe):
+            windows, targets, index = self._rehearsal_for(exclude=set())
+            self._train(
+                torch.cat([d.windows for d in datas] + windows),
+                torch.cat(
+                    [torch.full((len(d.windows),), d.index, dtype=torch.long) for d in datas]
+                    + index
+                ),
+                torch.cat([d.targets for d in datas] + targets),
+                valid,
+                describe=describe,
+            )
+
+        train_round("while learning all tasks jointly")
+        for data in datas:
+            self.strategy_.end_task(self.module_, data, self._train_auxiliary, generator)
+        self._rebuild_rehearsal(generator)
+        if self.strategy_.rehearsal_depends_on_model:
+            train_round("in the second joint round (rehearsal rebuilt with the trained model)")
+            self._rebuild_rehearsal(generator)
+
+    def _task_indices(self, task, n_samples):
+        if task is None:
+            if len(self.tasks_) == 1 or self.head == "shared":
+                return np.zeros(n_samples, dtype=np.int64)
+            raise ValueError(
+                f"This estimator learned {len(self.tasks_)} tasks {self.tasks_}; pass task= "
+                "to choose the head."
+            )
+        labels = task_array(task, n_samples)
+        lookup = {label: i for i, label in enumerate(self.tasks_)}
+        unknown = ordered_unique(label for label in labels if label not in lookup)
+        if unknown:
+            raise ValueError(f"Unknown task(s) {unknown}; the estimator knows {self.tasks_}.")
+        index = np.fromiter((lookup[label] for label in labels), dtype=np.int64, count=n_samples)
+        return np.zeros_like(index) if self.head == "shared" else index
+
+    def _inference_inputs(self, X, task, sequence, need_task=True):
+        check_is_fitted(self)
+        X = validate_data(self, X, dtype=np.float64, reset=False)
+        task_index = (
+            torch.as_tensor(self._task_indices(task, len(X))) if need_task else None
+        )
+        xs = ((X - self.x_mean_) / self.x_scale_).astype(np.float32)
+        idx = causal_window_indices(len(xs), self.window, check_sequence(sequence, len(X)))
+        return torch.as_tensor(xs[idx]), task_index
+
+    def __sklearn_tags__(self):
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = True
+        # transform() gives the backbone's float32 features as float64 arrays.
+        tags.transformer_tags = TransformerTags(preserves_dtype=["float64"])
+        return tags
+
+
+def _batched(forward, windows, task_index):
+    """``forward(windows, task_index)`` in chunks, as one float64 array."""
+    with torch.inference_mode():
+        return torch.cat([
+            forward(windows[s : s + _PREDICT_BATCH],
+                    None if task_index is None else task_index[s : s + _PREDICT_BATCH])
+            for s in range(0, len(windows), _PREDICT_BATCH)
+        ]).numpy().astype(np.float64)

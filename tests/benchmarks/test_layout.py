@@ -1,0 +1,45 @@
+"""Every benchmark folder: one entry script ``run.py`` whose ``--help`` works, results named
+``results.json`` / ``results.md``, and a row in ``benchmarks/README.md``."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+FOLDERS = sorted(p for p in BENCHMARKS.iterdir() if p.is_dir() and not p.name.startswith((".", "_")))
+#: Files beside the results that are not results: the folder's own notes, the strategy
+#: benchmark's cross-run summary and rerun script, figures.
+OTHER = {"README.md", "summary.md", "rerun_all.sh"}
+
+
+def test_there_are_benchmark_folders():
+    assert len(FOLDERS) >= 9
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+def test_one_entry_script_and_one_results_name(folder):
+    scripts = sorted(p.name for p in folder.glob("**/*.py"))
+    assert scripts == ["run.py"], folder
+    for path in folder.glob("**/*"):
+        if path.is_file() and path.suffix in {".json", ".md", ".sh"}:
+            assert path.name in {"results.json", "results.md"} | OTHER, path
+    assert any(folder.glob("**/results.md")), folder
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+def test_the_index_has_a_row_per_folder(folder):
+    index = (BENCHMARKS / "README.md").read_text()
+    assert f"| [`{folder.name}/`]({folder.name}/" in index, folder.name
+    assert f"python benchmarks/{folder.name}/run.py" in index, folder.name
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
+def test_help_works(folder, capsys):
+    spec = importlib.util.spec_from_file_location(f"benchmark_{folder.name}", folder / "run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)  # imports cleanly, runs nothing
+    with pytest.raises(SystemExit) as exit_:
+        module.main(["--help"])
+    assert exit_.value.code == 0
+    assert "usage:" in capsys.readouterr().out

@@ -1,0 +1,91 @@
+import argparse
+import json
+import types
+
+import can
+import numpy as np
+import pandas as pd
+import pytest
+
+from skprospective import save_model
+from skprospective.cli import main
+from skprospective.cli._stream import _resolve_task, read_samples, register
+from skprospective.deploy import CANReceiver
+
+
+@pytest.fixture(scope="module")
+def model_file(knee_ankle_model, tmp_path_factory):
+    path = tmp_path_factory.mktemp("model") / "knee_ankle.skp"
+    save_model(knee_ankle_model, path)
+    return path
+
+
+def test_stream_command_end_to_end(model_file, series, channel, tmp_path, capsys):
+    X = series[0].copy()
+    X[30:35] = np.nan
+    data = tmp_path / "walk.csv"
+    pd.DataFrame(X, columns=["imu_x", "imu_y", "imu_z"]).to_csv(data, index=False)
+    log, summary = tmp_path / "run.blf", tmp_path / "summary.json"
+    argv = ["stream", "--model", str(model_file), "--data", str(data), "--task", "stairs",
+            "--rate", "500", "--duration", "0.3", "--interface", "virtual",
+            "--channel", channel, "--lower", "0,-5", "--upper", "60,15",
+            "--max-rate", "300,200", "--initial", "30,0", "--on-timeout", "ramp",
+            "--log", str(log), "--json", str(summary), "--trace"]
+    with CANReceiver(channel=channel) as rx:
+        assert main(argv) == 0
+        frames = rx.receive_all(timeout=0.2)
+    out = capsys.readouterr().out
+    assert "frames sent" in out and "latency" in out and "bus errors" in out
+    report = json.loads(summary.read_text())
+    assert report["ticks"] + report["skipped_ticks"] == 150  # 0.3 s at 500 Hz
+    assert report["frames_sent"] == len(frames) == len(list(can.LogReader(log)))
+    values = np.array([f.values for f in frames])
+    assert np.all(values >= [0, -5]) and np.all(values <= [60, 15])
+    assert report["limiter"]["non_finite"][0] > 0
+
+
+def test_register_adds_the_stream_subcommand(model_file):
+    parser = argparse.ArgumentParser(prog="skprospective")
+    sub = parser.add_subparsers(dest="command", required=True)
+    register(sub)
+    args = parser.parse_args(["stream", "--model", str(model_file), "--data", "x.npy",
+                              "--lower", "-5", "--upper", "10", "--max-rate", "100"])
+    assert args.rate == 200 and args.interface == "virtual" and args.watchdog == 0.1
+    assert args.lower == -5.0 and callable(args.func)
+    with pytest.raises(SystemExit):  # joint limits are mandatory
+        parser.parse_args(["stream", "--model", "m", "--data", "d.npy"])
+
+
+def test_read_samples(tmp_path):
+    X = np.arange(12.0).reshape(4, 3)
+    np.save(tmp_path / "x.npy", X)
+    np.testing.assert_array_equal(read_samples(tmp_path / "x.npy"), X)
+    pd.DataFrame({"b": X[:, 1], "t": [0, 1, 2, 3], "a": X[:, 0]}).to_csv(tmp_path / "x.csv",
+                                                                        index=False)
+    named = types.SimpleNamespace(feature_names_in_=np.array(["a", "b"]), n_features_in_=2)
+    np.testing.assert_array_equal(read_samples(tmp_path / "x.csv", named), X[:, :2])
+    with pytest.raises(ValueError, match="lacks"):
+        read_samples(tmp_path / "x.csv", types.SimpleNamespace(feature_names_in_=["c"]))
+    with pytest.raises(ValueError, match=r"\(n_samples, 2\)"):
+        read_samples(tmp_path / "x.npy", types.SimpleNamespace(n_features_in_=2))
+    np.save(tmp_path / "obj.npy", np.array([{"a": 1}], dtype=object))
+    with pytest.raises(ValueError, match="pickle"):  # object arrays are refused
+        read_samples(tmp_path / "obj.npy")
+    with pytest.raises(ValueError, match=".npy or .csv"):
+        read_samples(tmp_path / "x.parquet")
+
+
+def test_task_labels_from_the_command_line():
+    est = types.SimpleNamespace(tasks_=[0, 1, "2"])
+    assert _resolve_task(est, "1") == 1
+    assert _resolve_task(est, "2") == "2"
+    assert _resolve_task(est, None) is None
+    assert _resolve_task(est, "run") == "run"  # left for StreamingPredictor to refuse
+
+
+def test_negative_limit_lists_need_equals():
+    parser = argparse.ArgumentParser(prog="skprospective")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["stream", "--model", "m", "--data", "d.npy", "--lower=-5,-25",
+                              "--upper", "-1", "--max-rate", "100,50"])
+    assert args.lower == [-5.0, -25.0] and args.upper == -1.0 and args.max_rate == [100.0, 50.0]

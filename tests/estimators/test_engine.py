@@ -1,0 +1,88 @@
+"""The training loop: user callbacks, early stopping, optimisers, divergence, mini-batches."""
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from skorch.callbacks import Callback
+from skorch.dataset import Dataset
+
+from skprospective.estimators import TrainingDivergedError
+from skprospective.estimators._engine import TensorBatches
+from skprospective.strategies import EWC
+from tests.helpers import incremental, learn, task_parts
+
+
+def test_user_callbacks_are_called(gait):
+    class CountEpochs(Callback):
+        def initialize(self):
+            self.epochs = getattr(self, "epochs", 0)
+            return self
+
+        def on_epoch_end(self, net, **kwargs):
+            self.epochs += 1
+
+    counter = CountEpochs()
+    est = learn(incremental(callbacks=[counter]), gait)
+    assert counter.epochs == sum(len(h) for h in est.history_) >= 3
+
+
+def test_early_stopping_uses_patience(gait):
+    est = incremental(max_epochs=200, patience=2)
+    Xt, yt, st_ = next(iter(task_parts(gait).values()))
+    est.partial_fit(Xt, yt, sequence=st_)
+    assert len(est.history_[0]) < 200
+
+
+def test_paper_optimiser_settings_are_reachable(gait):
+    est = incremental(optimizer="sgd", lr=1e-4, momentum=0.9, batch_size=100)
+    Xt, yt, st_ = next(iter(task_parts(gait).values()))
+    est.partial_fit(Xt, yt, sequence=st_)
+    assert np.isfinite(est.predict(Xt)).all()
+
+
+def test_diverging_training_is_a_clear_error_and_leaves_the_model_as_it_was(gait):
+    X = gait[0]
+    parts = task_parts(gait)
+    labels = list(parts)
+    est = learn(incremental(), gait, n_tasks=1)
+    before = est.predict(X, task=labels[0])
+    est.set_params(optimizer="sgd", lr=1e12)
+    Xt, yt, st_ = parts[labels[1]]
+    with pytest.raises(TrainingDivergedError, match="lower `lr`"):
+        est.partial_fit(Xt * 1e6, yt, task=labels[1], sequence=st_)
+    assert est.tasks_ == [labels[0]]
+    assert len(est.module_.heads) == 1
+    np.testing.assert_array_equal(est.predict(X, task=labels[0]), before)
+
+
+def test_regularisers_diverging_raise_not_nan(gait):
+    est = incremental(strategy=EWC(ewc_lambda=1e12), optimizer="sgd", lr=0.1)
+    learn(est, gait, n_tasks=1)
+    # The message names the penalty weight as a search would reach it.
+    with pytest.raises(TrainingDivergedError, match="strategy__ewc_lambda"):
+        learn(est, gait, n_tasks=2, start=1)
+    assert est.tasks_ == [est.tasks_[0]]  # the failed call left the estimator as it was
+    torch.testing.assert_close(est.strategy_.anchor_["heads.0.net.0.weight"],
+                               est.module_.heads[0].net[0].weight.detach())
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 300), batch_size=st.integers(1, 64), shuffle=st.booleans(),
+       seed=st.integers(0, 2**16))
+def test_tensor_batches_cover_every_row_once(n, batch_size, shuffle, seed):
+    X = {"windows": torch.arange(n, dtype=torch.float32)[:, None],
+         "task": torch.arange(n) % 3}
+    y = torch.arange(n, dtype=torch.float32)[:, None]
+    batches = TensorBatches(Dataset(X, y), batch_size, shuffle=shuffle)
+    torch.manual_seed(seed)
+    seen = list(batches)
+    assert len(seen) == len(batches) == -(-n // batch_size)
+    rows = torch.cat([xb["windows"][:, 0] for xb, _ in seen])
+    assert sorted(rows.tolist()) == list(range(n))
+    for xb, yb in seen:  # every key and the target are sliced alike
+        assert torch.equal(xb["windows"][:, 0], yb[:, 0])
+        assert torch.equal(xb["task"], xb["windows"][:, 0].long() % 3)
+    if not shuffle:
+        assert rows.tolist() == list(range(n))
