@@ -12,6 +12,7 @@ Every loader returns a :class:`~sklearn.utils.Bunch` with ``data``, ``target``,
 from ._bvh import read_bvh
 from ._cmu import load_cmu_locomotion
 from ._epic import load_epic_treadmill, read_epic_csv
+from ._hamner import load_hamner_running
 from ._kinematics import DeviceSensors
 from ._opencap import load_opencap_activities
 from ._opensim import read_opensim_storage
@@ -22,6 +23,7 @@ __all__ = [
     "DeviceSensors",
     "load_cmu_locomotion",
     "load_epic_treadmill",
+    "load_hamner_running",
     "load_opencap_activities",
     "make_gait_tasks",
     "read_bvh",
