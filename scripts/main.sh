@@ -2,5 +2,6 @@
 # All set-up, then the main job on the bundled real gait data. The README's main command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python -m pip install --quiet -e .
+. scripts/_env.sh
+install_project ""
 skprospective demo "$@"

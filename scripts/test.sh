@@ -2,6 +2,7 @@
 # All set-up, then lint and the test suite. The README's test command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-python -m pip install --quiet -e ".[test]"
+. scripts/_env.sh
+install_project test
 python -m ruff check .
 python -m pytest -q
