@@ -12,6 +12,7 @@ from .estimators import (
     save_model,
 )
 
+#: The installed version of skprospective.
 __version__ = "0.1.0.dev0"
 
 __all__ = [

@@ -1,5 +1,8 @@
 """Small helpers shared by several subpackages (private: not part of the public API)."""
 
+import contextlib
+import functools
+
 import numpy as np
 
 
@@ -41,3 +44,52 @@ def predict_with_metadata(estimator, X, task=None, sequence=None):
     """
     kwargs = {k: v for k, v in (("task", task), ("sequence", sequence)) if v is not None}
     return np.asarray(estimator.predict(X, **kwargs), dtype=np.float64)
+
+
+@functools.cache
+def _threadpools():
+    # Created on first use, after torch has loaded its OpenMP runtime, so that it is seen.
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def resolve_threads(n_threads):
+    """The thread count an ``n_threads`` parameter means (None: leave the process alone).
+
+    ``"auto"`` is one thread: the networks here are small, two threads made a default
+    TCN training only slightly faster alone and three times slower beside one other busy
+    process on two cores (``benchmarks/scale/results.md``).
+    """
+    return 1 if n_threads == "auto" else n_threads
+
+
+@contextlib.contextmanager
+def limited_threads(n_threads):
+    """Run torch's intra-op pool and the BLAS/OpenMP pools on ``n_threads`` threads.
+
+    The caller's settings are restored afterwards. ``None`` changes nothing.
+
+    Examples
+    --------
+    >>> import torch
+    >>> before = torch.get_num_threads()
+    >>> with limited_threads(1):
+    ...     torch.get_num_threads()
+    1
+    >>> torch.get_num_threads() == before
+    True
+    """
+    n_threads = resolve_threads(n_threads)
+    if n_threads is None:
+        yield
+        return
+    import torch
+
+    previous = torch.get_num_threads()
+    with _threadpools().limit(limits=int(n_threads)):
+        torch.set_num_threads(int(n_threads))
+        try:
+            yield
+        finally:
+            torch.set_num_threads(previous)

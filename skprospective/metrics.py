@@ -26,6 +26,22 @@ __all__ = [
 def r2(y_true, y_pred, *, multioutput="uniform_average"):
     """Coefficient of determination over all samples (``sklearn.metrics.r2_score``).
 
+    Parameters
+    ----------
+    y_true : array-like of shape (n_samples,) or (n_samples, n_outputs)
+        True joint angles.
+    y_pred : array-like of the same shape as ``y_true``
+        Predicted joint angles.
+    multioutput : {"uniform_average", "raw_values", "variance_weighted"}, \
+            default="uniform_average"
+        How the outputs of a multi-output target are combined, as in
+        :func:`sklearn.metrics.r2_score`.
+
+    Returns
+    -------
+    score : float
+        1 for a perfect prediction, 0 for predicting the mean, negative when worse.
+
     Examples
     --------
     >>> r2([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
@@ -36,6 +52,18 @@ def r2(y_true, y_pred, *, multioutput="uniform_average"):
 
 def rmse(y_true, y_pred):
     """Root mean squared error, averaged over outputs.
+
+    Parameters
+    ----------
+    y_true : array-like of shape (n_samples,) or (n_samples, n_outputs)
+        True joint angles.
+    y_pred : array-like of the same shape as ``y_true``
+        Predicted joint angles.
+
+    Returns
+    -------
+    error : float
+        In the target's units (degrees for joint angles).
 
     Examples
     --------
@@ -50,6 +78,18 @@ def nrmse(y_true, y_pred):
 
     The range normalisation is the usual reading for joint-angle trajectories: an NRMSE
     of 0.05 is an error of 5 % of the joint's range of motion in that recording.
+
+    Parameters
+    ----------
+    y_true : array-like of shape (n_samples,) or (n_samples, n_outputs)
+        True joint angles.
+    y_pred : array-like of the same shape as ``y_true``
+        Predicted joint angles.
+
+    Returns
+    -------
+    error : float
+        Unitless; outputs whose true target is constant are left out of the average.
 
     Examples
     --------
@@ -76,7 +116,8 @@ class TaskScorer(_MetadataRequester):
 
     Parameters
     ----------
-    metric : callable ``metric(y_true, y_pred) -> float``
+    metric : callable
+        ``metric(y_true, y_pred) -> float``, e.g. :func:`r2` or :func:`rmse`.
     greater_is_better : bool, default=True
         If False the score is negated, as scikit-learn expects of losses.
 
@@ -96,7 +137,27 @@ class TaskScorer(_MetadataRequester):
         self.greater_is_better = greater_is_better
 
     def score(self, estimator, X, y_true, task=None, sequence=None):
-        """Score ``estimator`` on ``X`` against ``y_true``."""
+        """Score ``estimator`` on ``X`` against ``y_true``.
+
+        Parameters
+        ----------
+        estimator : estimator object
+            A fitted regressor; ``task`` and ``sequence`` are passed to its ``predict``
+            when it accepts them.
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        y_true : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            True joint angles.
+        task : array-like of shape (n_samples,) or scalar, default=None
+            Task label(s) of the samples (routed by metadata routing in searches).
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample: causal windows never cross a change.
+
+        Returns
+        -------
+        score : float
+            ``metric(y_true, y_pred)``, negated when ``greater_is_better`` is False.
+        """
         try:
             y_pred = predict_with_metadata(estimator, X, task, sequence)
         except ValueError as exc:
@@ -112,6 +173,24 @@ class TaskScorer(_MetadataRequester):
         return value if self.greater_is_better else -value
 
     def __call__(self, estimator, X, y_true, **kwargs):
+        """Score as scikit-learn calls a scorer: ``scorer(estimator, X, y_true, **kwargs)``.
+
+        Parameters
+        ----------
+        estimator : estimator object
+            A fitted regressor.
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        y_true : array-like of shape (n_samples,) or (n_samples, n_outputs)
+            True joint angles.
+        **kwargs : dict
+            ``task`` and ``sequence``, as in :meth:`score`.
+
+        Returns
+        -------
+        score : float
+            See :meth:`score`.
+        """
         return self.score(estimator, X, y_true, **kwargs)
 
     def __repr__(self):
@@ -119,8 +198,11 @@ class TaskScorer(_MetadataRequester):
         return f"TaskScorer({sign}{getattr(self.metric, '__name__', self.metric)})"
 
 
+#: ``TaskScorer(r2)``: R² of ``predict(X, task=..., sequence=...)``, for ``scoring=``.
 r2_scorer = TaskScorer(r2)
+#: ``TaskScorer(rmse, greater_is_better=False)``: minus the RMSE, for ``scoring=``.
 neg_rmse_scorer = TaskScorer(rmse, greater_is_better=False)
+#: ``TaskScorer(nrmse, greater_is_better=False)``: minus the NRMSE, for ``scoring=``.
 neg_nrmse_scorer = TaskScorer(nrmse, greater_is_better=False)
 
 
@@ -140,6 +222,11 @@ def backward_transfer(errors):
     (tasks in the order learned). BWT(t) = mean over j < t of
     ``errors[j, j] - errors[t, j]``: positive when learning task t made the earlier
     tasks better, negative when it made them worse (forgetting).
+
+    Parameters
+    ----------
+    errors : array-like of shape (T, T)
+        Stage x task error matrix, stages and tasks in the order learned.
 
     Returns
     -------
@@ -163,9 +250,15 @@ def forgetting_ratio(errors):
     FR(t) = ``(errors[T, t] - errors[t, t]) / errors[t, t]`` with ``T`` the last stage
     (Dey et al., appendix); 0 means no forgetting, 1 means the error doubled.
 
+    Parameters
+    ----------
+    errors : array-like of shape (T, T)
+        Stage x task error matrix, stages and tasks in the order learned.
+
     Returns
     -------
     fr : ndarray of shape (T - 1,)
+        ``fr[t - 1]`` is FR(t) for the 1-based task number t.
 
     Examples
     --------

@@ -1,13 +1,12 @@
-"""The main job: task-incremental learning on the bundled real gait data."""
+"""The main job: task-incremental learning on the bundled real gait data.
+
+The heavy imports (data, estimators, evaluation) happen when the command runs, so that
+``skprospective --version`` and every other sub-command do not pay for them.
+"""
 
 import time
 
 import numpy as np
-import pandas as pd
-
-from ..datasets import load_opencap_activities, residual_limb
-from ..estimators import ProspectiveRehearsalRegressor, TaskIncrementalRegressor
-from ..evaluation import task_incremental
 
 TASK_ORDER = ["walking", "walking_toe_in", "walking_toe_out", "walking_trunk_sway",
               "sit_to_stand", "squat", "drop_jump"]
@@ -19,6 +18,8 @@ def opencap_task_stream(target="knee_angle_r", level="transfemoral", test_fracti
     Each task's trials are kept in recording order; the last ``test_fraction`` of
     its samples (in time order) is held out for testing.
     """
+    from ..datasets import load_opencap_activities, residual_limb
+
     bunch = residual_limb(load_opencap_activities(target=target), target=target, level=level)
     X = bunch.data.to_numpy(dtype=float)
     y = np.asarray(bunch.target, dtype=float).ravel()
@@ -33,6 +34,8 @@ def opencap_task_stream(target="knee_angle_r", level="transfemoral", test_fracti
 
 
 def make_estimators(max_epochs=30, random_state=0, window=32):
+    from ..estimators import ProspectiveRehearsalRegressor, TaskIncrementalRegressor
+
     common = dict(window=window, max_epochs=max_epochs, random_state=random_state)
     return {
         "none": TaskIncrementalRegressor(strategy="none", **common),
@@ -44,6 +47,10 @@ def make_estimators(max_epochs=30, random_state=0, window=32):
 def run(max_epochs=30, random_state=0, strategies=("none", "replay", "prospective"),
         window=32, print_fn=print):
     """Learn the OpenCap tasks in order with each strategy; return the final R² table."""
+    import pandas as pd
+
+    from ..evaluation import task_incremental
+
     stream, bunch = opencap_task_stream()
     sizes = {k: (len(v[0]), len(v[2])) for k, v in stream.items()}
     print_fn("Bundled real data: OpenCap/AddBiomechanics activities, 1 subject, 100 Hz")

@@ -123,12 +123,16 @@ class DeviceSensors:
 
     Every other channel follows the recording. :class:`skprospective.simulation.KinematicCoupling`
     uses exactly these arrays, so a closed loop fed the recorded angles reproduces the data.
+    The parameters are kept as attributes of the same names.
 
-    Attributes
+    Parameters
     ----------
     scenario : {"full", "onboard"}
+        The sensor scenario of :func:`residual_limb` (``sensors=``).
     side : {"r", "l"}
+        The amputated side.
     feature_names, target_names : tuple of str
+        Names of the input columns and of the commanded joint angles.
     channels : dict of str -> str
         Each device-side channel and what it measures.
     gain : ndarray of shape (n_features, n_outputs)
@@ -139,9 +143,13 @@ class DeviceSensors:
         Causal Savitzky-Golay first-derivative weights, row = position in the trial
         (clipped to the last row), newest sample first.
     sampling_rate : float
+        Samples per second.
     window_length, polyorder : int
-    delay : int
+        The Savitzky-Golay filter's length and polynomial order.
+    delay : int, default=1
         Samples between a command and the sensor reading that reflects it (always 1).
+    notes : tuple of str, default=()
+        Remarks on the scenario (e.g. segments that are rigid to their parent).
 
     Examples
     --------

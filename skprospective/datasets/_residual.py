@@ -45,7 +45,8 @@ def residual_limb(frame, *, target="ankle_angle_r", level="transtibial", derivat
     too), by sagittal forward kinematics from the recorded residual segments and the
     commanded joint angle (``thigh = pelvis_tilt + hip_flexion``, ``shank = thigh -
     knee_angle``, ``foot = shank + ankle_angle``; the conventions and how they were
-    checked are in :mod:`skprospective.datasets._kinematics`). The device needs one
+    checked are in the source of ``skprospective.datasets._kinematics`` and in
+    the closed-loop guide). The device needs one
     sample to move, so a device channel at sample ``m`` follows the angle at ``m -
     1`` (the previous command), never the target at ``m``. These channels are what
     closes the loop: in a closed-loop rollout they follow the model's own

@@ -1,18 +1,39 @@
-"""Deployment: stream a fitted estimator's predictions, safely, onto a CAN bus.
+"""Deployment: stream a fitted model's predictions, safely, onto a CAN bus.
 
-The chain is :class:`StreamingPredictor` (one sensor sample in, one joint
-angle out) -> :class:`SafetyLimiter` (range, rate, NaN and watchdog
-protection) -> :class:`CANExporter` (cantools encoding from a DBC, python-can
-sending and logging), driven at a fixed rate by :func:`run_stream`.
-:class:`CANReceiver` is the matching device side. See ``docs/deployment.md``.
+:func:`export_model` writes a device artifact (ONNX or ``torch.export``: the
+inference graph and its metadata, no training state). The chain is
+:class:`StreamingPredictor` (one sensor sample in, one joint angle out; an
+estimator or an artifact) -> :class:`SafetyLimiter` (range, rate, NaN and
+watchdog protection) -> :class:`CANExporter` (cantools encoding from a DBC,
+python-can sending and logging), driven at a fixed rate by :func:`run_stream`.
+:class:`CANReceiver` is the matching device side; :func:`file_kind` tells model
+files and artifacts apart by their content. See ``docs/deployment.md``.
+
+The names are imported on first use, so ``import skprospective.deploy`` loads
+neither python-can, cantools nor onnxruntime until they are needed.
 """
 
-from ._codec import DEFAULT_DBC, DecodedCommand, JointCommandCodec, crc8_sae_j1850
-from ._exporter import CANExporter, ExporterReport
-from ._limiter import LimiterReport, SafetyLimiter
-from ._loop import StreamReport, check_chain, run_stream
-from ._receiver import CANReceiver, ReceivedCommand
-from ._streaming import StreamingPredictor
+import importlib
+
+#: Public name -> the private module that defines it.
+_LAZY = {
+    "DEFAULT_DBC": "._codec",
+    "DecodedCommand": "._codec",
+    "JointCommandCodec": "._codec",
+    "crc8_sae_j1850": "._codec",
+    "CANExporter": "._exporter",
+    "ExporterReport": "._exporter",
+    "LimiterReport": "._limiter",
+    "SafetyLimiter": "._limiter",
+    "StreamReport": "._loop",
+    "check_chain": "._loop",
+    "run_stream": "._loop",
+    "CANReceiver": "._receiver",
+    "ReceivedCommand": "._receiver",
+    "StreamingPredictor": "._streaming",
+    "export_model": "._artifact",
+    "file_kind": "._artifact",
+}
 
 __all__ = [
     "DEFAULT_DBC",
@@ -28,5 +49,20 @@ __all__ = [
     "StreamingPredictor",
     "check_chain",
     "crc8_sae_j1850",
+    "export_model",
+    "file_kind",
     "run_stream",
 ]
+
+
+def __getattr__(name):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -51,9 +51,9 @@ def crc8_sae_j1850(data):
 
 @dataclass(frozen=True)
 class DecodedCommand:
-    """One decoded joint-command frame.
+    """One decoded joint-command frame (the fields are also its attributes).
 
-    Attributes
+    Parameters
     ----------
     values : ndarray of shape (n_signals,)
         Joint angles in signal order (physical units, e.g. degrees).

@@ -12,7 +12,9 @@ from ._codec import JointCommandCodec
 class ExporterReport:
     """What happened to the frames :class:`CANExporter` tried to send.
 
-    Attributes
+    The fields are also its attributes.
+
+    Parameters
     ----------
     frames_sent : int
         Frames accepted by the bus (and logged).
@@ -34,7 +36,12 @@ class ExporterReport:
     last_error: object = None
 
     def as_dict(self):
-        """Plain ``dict`` of every field."""
+        """Plain ``dict`` of every field.
+
+        Returns
+        -------
+        report : dict
+        """
         return dict(self.__dict__)
 
 

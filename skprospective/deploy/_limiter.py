@@ -15,9 +15,9 @@ class LimiterReport:
     Every count is the number of (step, joint) pairs in which that
     intervention happened; one step can count in several fields (a NaN
     prediction during a watchdog timeout counts as ``non_finite`` and
-    ``watchdog``).
+    ``watchdog``). The fields are also its attributes.
 
-    Attributes
+    Parameters
     ----------
     steps : int
         Number of calls to :meth:`SafetyLimiter.limit`.
@@ -51,7 +51,12 @@ class LimiterReport:
                    + sum(self.watchdog))
 
     def as_dict(self):
-        """Plain ``dict`` (JSON-serialisable) of every counter plus ``interventions``."""
+        """Plain ``dict`` (JSON-serialisable) of every counter plus ``interventions``.
+
+        Returns
+        -------
+        report : dict
+        """
         out = {
             "steps": self.steps,
             "missing": self.missing,
@@ -196,7 +201,18 @@ class SafetyLimiter:
         self.reset()
 
     def reset(self, initial=None):
-        """Forget the history: restart from ``initial`` (default: the constructor's) and zero counters."""
+        """Forget the history: restart from ``initial`` and zero the counters.
+
+        Parameters
+        ----------
+        initial : float or array-like of shape (n_joints,), default=None
+            Angle(s) the next command is rate-limited from, inside ``[lower, upper]``
+            (default: the constructor's ``initial``).
+
+        Returns
+        -------
+        self : SafetyLimiter
+        """
         if initial is not None:
             initial = _per_joint("initial", initial, self.n_joints)
             if np.any((initial < self.lower) | (initial > self.upper)):

@@ -15,9 +15,10 @@ class StreamReport:
     Times are in milliseconds. The *latency* of a tick runs from its wake-up
     (sample taken) to the frame handed to the bus; *lateness* is wake-up
     minus scheduled release; *jitter* is about the intervals between
-    consecutive frames sent (ideal: exactly one period).
+    consecutive frames sent (ideal: exactly one period). The fields are also its
+    attributes.
 
-    Attributes
+    Parameters
     ----------
     rate_hz : float
     ticks : int
@@ -62,7 +63,12 @@ class StreamReport:
     interrupted: bool = False
 
     def as_dict(self):
-        """Plain, JSON-serialisable ``dict``."""
+        """Plain, JSON-serialisable ``dict``.
+
+        Returns
+        -------
+        report : dict
+        """
         return asdict(self)
 
     def __str__(self):
@@ -87,6 +93,15 @@ class StreamReport:
 
 def check_chain(predictor, limiter, exporter):
     """Check that predictor, limiter and exporter fit together before going live.
+
+    Parameters
+    ----------
+    predictor : StreamingPredictor
+        Its ``n_outputs_`` (when it has one) must equal the limiter's joints.
+    limiter : SafetyLimiter
+        Its range must lie inside the DBC range, its limits on the signal grid.
+    exporter : CANExporter
+        Its codec gives the signals, their range and resolution.
 
     Raises
     ------

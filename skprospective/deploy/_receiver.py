@@ -11,9 +11,9 @@ from ._codec import JointCommandCodec
 
 @dataclass(frozen=True)
 class ReceivedCommand:
-    """A joint-command frame as the device sees it.
+    """A joint-command frame as the device sees it (the fields are also its attributes).
 
-    Attributes
+    Parameters
     ----------
     values : ndarray of shape (n_signals,)
         Decoded joint angles.
@@ -52,13 +52,16 @@ class CANReceiver:
 
     Parameters
     ----------
-    dbc, message, signals, counter, checksum, valid_flags
-        As for :class:`CANExporter` (``valid_flags`` as for
-        :class:`JointCommandCodec`); use the same values on both sides.
+    dbc, message, signals
+        As for :class:`CANExporter`; use the same values on both sides.
     channel : str or int, default="skprospective"
     interface : str, default="virtual"
     bus : can.BusABC or None, default=None
         Listen on this bus instead of opening one (not shut down on close).
+    counter, checksum
+        As for :class:`CANExporter`.
+    valid_flags : "auto", dict or None, default="auto"
+        As for :class:`JointCommandCodec`.
     **bus_kwargs
         Extra keyword arguments for :class:`can.Bus`.
 
@@ -86,7 +89,17 @@ class CANReceiver:
         self.decode_errors = 0
 
     def recv(self, timeout=0.0):
-        """Next joint-command frame, or ``None`` if none arrives within ``timeout`` seconds."""
+        """Next joint-command frame, or ``None`` if none arrives within ``timeout`` seconds.
+
+        Parameters
+        ----------
+        timeout : float, default=0.0
+            Seconds to wait (0: only a frame already received).
+
+        Returns
+        -------
+        frame : ReceivedCommand or None
+        """
         deadline = time.monotonic() + timeout
         while True:
             msg = self.bus.recv(timeout=max(0.0, deadline - time.monotonic()))
@@ -119,6 +132,11 @@ class CANReceiver:
     def receive_all(self, timeout=0.1):
         """Every frame until none arrives for ``timeout`` seconds.
 
+        Parameters
+        ----------
+        timeout : float, default=0.1
+            Seconds of silence that end the drain.
+
         Returns
         -------
         frames : list of ReceivedCommand
@@ -129,7 +147,14 @@ class CANReceiver:
         return frames
 
     def report(self):
-        """Counters as a ``dict``: frames, checksum_errors, counter_gaps, lost_frames, decode_errors."""
+        """The receiver's counters.
+
+        Returns
+        -------
+        report : dict
+            ``frames``, ``checksum_errors``, ``counter_gaps``, ``lost_frames`` and
+            ``decode_errors``.
+        """
         return {"frames": self.frames, "checksum_errors": self.checksum_errors,
                 "counter_gaps": self.counter_gaps, "lost_frames": self.lost_frames,
                 "decode_errors": self.decode_errors}

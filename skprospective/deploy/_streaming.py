@@ -7,32 +7,47 @@ import warnings
 import numpy as np
 import torch
 
+from ._artifact import export_program, file_kind, onnx_session
+
 _META_FILE = "skprospective.json"
+_TORCHSCRIPT_DEPRECATION = (
+    "TorchScript in StreamingPredictor ({what}) is deprecated and will be removed: "
+    "write a device artifact with skprospective.deploy.export_model and load it with "
+    "StreamingPredictor.from_artifact (onnxruntime, faster and no code in the file).")
 
 
 class StreamingPredictor:
-    """Sample-by-sample predictions of a fitted estimator, for real-time loops.
+    """Sample-by-sample predictions of a fitted estimator or a device artifact.
 
     The causal window is kept in a preallocated ring buffer of
     ``2 * window`` rows in which every sample is written twice (at ``i`` and
     ``i + window``), so the current window is always one contiguous slice;
-    the ``window`` possible slices are created once, up front. A step
-    therefore only copies one sample into the buffer and runs the module
-    under :func:`torch.inference_mode`.
+    the ``window`` possible slices (and, for onnxruntime, one IO binding per
+    slice) are created once, up front. A step therefore only copies one sample
+    into the buffer and runs the model on the slice in place.
 
     The first sample after construction or :meth:`reset` fills the whole
     window, which is exactly the left-edge padding of
     :func:`~skprospective.preprocessing.causal_window_indices`: stepping
     through a series gives the same values as ``estimator.predict`` on the
-    whole series (up to float32 rounding, since the deployed module scales in
+    whole series (up to float32 rounding, since the deployed model scales in
     float32). Call :meth:`reset` where ``predict`` would see a new ``sequence``.
 
-    The modules of all the estimator's tasks are built (and traced) and run
-    once at construction, so neither the first step nor a task switch pays
-    for it inside a real-time loop.
+    Three runtimes, all with the same ring buffer:
 
-    Non-finite inputs are not rejected: a NaN sample makes the predictions NaN
-    while it is in the window, which a :class:`SafetyLimiter` then holds.
+    * ``StreamingPredictor(estimator)``: the estimator's eager torch modules
+      (``inference_module``, one per task, all built at construction);
+    * ``StreamingPredictor.from_artifact(path)`` on an ONNX artifact
+      (:func:`export_model`): onnxruntime, one thread, sequential execution,
+      IO binding straight on the ring buffer (the fastest; ``runtime ==
+      "onnxruntime"``);
+    * the same on a ``.pt2`` artifact: the ``torch.export`` program
+      (``runtime == "torch.export"``).
+
+    Everything is run once at construction, so neither the first step nor a
+    task switch pays for warm-up inside a real-time loop. Non-finite inputs are
+    not rejected: a NaN sample makes the predictions NaN while it is in the
+    window, which a :class:`SafetyLimiter` then holds.
 
     Parameters
     ----------
@@ -42,17 +57,24 @@ class StreamingPredictor:
     task : label, default=None
         Task (locomotion mode) whose head predicts; see :meth:`set_task`.
     trace : bool, default=False
-        Run TorchScript modules traced with :func:`torch.jit.trace` and
-        frozen with :func:`torch.jit.freeze` instead of the eager modules (one
-        per task, made on first use).
+        Deprecated: run TorchScript modules (:func:`torch.jit.trace` and
+        :func:`torch.jit.freeze`) instead of the eager modules. Export an
+        artifact with :func:`export_model` instead.
 
     Attributes
     ----------
     window : int
     n_features_in_ : int
     n_outputs_ : int
+    tasks_ : list
+        The tasks this predictor can switch between.
     task : label
         The current task.
+    runtime : {"eager", "torchscript", "onnxruntime", "torch.export"}
+    metadata : dict or None
+        The artifact's metadata (see :func:`export_model`); None for an estimator.
+    feature_names_in_ : ndarray of str
+        Only when the model was fitted on named columns.
 
     Examples
     --------
@@ -69,16 +91,99 @@ class StreamingPredictor:
     """
 
     def __init__(self, estimator, task=None, *, trace=False):
+        if trace:
+            warnings.warn(_TORCHSCRIPT_DEPRECATION.format(what="trace=True"),
+                          DeprecationWarning, stacklevel=2)
         self._estimator = estimator
-        self._trace = trace
+        self._trace = bool(trace)
         self._modules = {}
+        self.runtime = "torchscript" if trace else "eager"
+        self.metadata = None
         y_1d = _predicts_1d(estimator, task)
         self._setup(int(estimator.window), int(estimator.n_features_in_),
                     int(estimator.n_outputs_), y_1d)
+        self.tasks_ = list(getattr(estimator, "tasks_", [task]))
+        names = getattr(estimator, "feature_names_in_", None)
+        if names is not None:
+            self.feature_names_in_ = np.asarray(names, dtype=object)
         self.set_task(task)
         # Build (and trace) every task's module now: a switch inside the loop is then free.
         for other in getattr(estimator, "tasks_", ()):
             self._module_for(other)
+
+    # ------------------------------------------------------------------ artifacts
+
+    @classmethod
+    def from_artifact(cls, path, task=None, *, threads=1):
+        """Streaming predictor running a device artifact written by :func:`export_model`.
+
+        The file's kind is read from its content: an ONNX artifact runs with
+        onnxruntime (``threads`` intra-op threads, one inter-op thread,
+        sequential execution, IO binding on preallocated buffers); a ``.pt2``
+        artifact runs its ``torch.export`` program (loading it may unpickle:
+        only from sources you trust). A TorchScript file written by the
+        deprecated :meth:`export` still loads, with a :class:`DeprecationWarning`.
+
+        Parameters
+        ----------
+        path : str or path
+        task : label, default=None
+            Task whose head predicts (``None``: the artifact holds one task or a
+            shared head). A label is also found by its text (``"1"`` finds ``1``).
+        threads : int, default=1
+            onnxruntime intra-op threads (one is fastest for one window per step).
+
+        Returns
+        -------
+        predictor : StreamingPredictor
+
+        Raises
+        ------
+        ValueError
+            If the file is not an skprospective artifact.
+        ImportError
+            For an ONNX artifact when onnxruntime is not installed
+            (``pip install 'skprospective[deploy]'``).
+        """
+        kind = file_kind(path)
+        if kind == "torchscript":
+            warnings.warn(_TORCHSCRIPT_DEPRECATION.format(what="a TorchScript file"),
+                          DeprecationWarning, stacklevel=2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", DeprecationWarning)
+                predictor = cls.from_torchscript(path)
+            if task is not None:
+                predictor.set_task(task)
+            return predictor
+        if kind == "onnx":
+            session, meta = onnx_session(path, threads=threads)
+            runner = _OnnxRunner(session)
+        elif kind == "pt2":
+            program, meta = export_program(path)
+            runner = _ExportRunner(program)
+        elif kind == "model":
+            raise ValueError(f"{path} is a save_model file, not an artifact: load it with "
+                             "skprospective.load_model and pass the estimator to "
+                             "StreamingPredictor, or write an artifact with export_model.")
+        else:
+            raise ValueError(f"{path} is not an skprospective artifact (neither ONNX nor "
+                             "torch.export); write one with skprospective.deploy.export_model.")
+        self = cls.__new__(cls)
+        self._estimator = None
+        self._trace = False
+        self._modules = {}
+        self.metadata = meta
+        self.runtime = runner.runtime
+        self._setup(int(meta["window"]), int(meta["n_features"]), int(meta["n_outputs"]),
+                    bool(meta["y_1d"]))
+        self.tasks_ = list(meta["tasks"])
+        if meta.get("feature_names") is not None:
+            self.feature_names_in_ = np.asarray(meta["feature_names"], dtype=object)
+        self._runner = runner.bind(self._rows, self._views, len(self.tasks_), self.n_outputs_)
+        self.set_task(task)
+        return self
+
+    # --------------------------------------------------------------------- set-up
 
     def _setup(self, window, n_features, n_outputs, y_1d):
         self.window = window
@@ -89,6 +194,7 @@ class StreamingPredictor:
         self._rows = self._buffer.numpy()  # shares memory: numpy writes go straight in
         self._views = [self._buffer[h + 1 : h + 1 + window].unsqueeze(0) for h in range(window)]
         self._head = -1
+        self._runner = None
 
     def set_task(self, task):
         """Switch the task head for the next steps; the window of past samples is kept.
@@ -96,16 +202,36 @@ class StreamingPredictor:
         Parameters
         ----------
         task : label
-            One of the estimator's ``tasks_`` (``None`` when it has a single
-            task or a shared head).
+            One of ``tasks_`` (``None`` when there is a single task or a shared head).
 
         Returns
         -------
         self : StreamingPredictor
         """
-        self._module = self._module_for(task)
+        if self._runner is not None:
+            index = self._task_index(task)
+            self._runner.select(index)
+            task = self.tasks_[index]
+        else:
+            self._module = self._module_for(task)
         self.task = task
         return self
+
+    def _task_index(self, task):
+        keys = [_task_key(t) for t in self.tasks_]
+        if task is None:
+            if len(self.tasks_) == 1 or self.metadata.get("shared_head"):
+                return 0
+            raise ValueError(f"This artifact holds {len(self.tasks_)} tasks {self.tasks_}; "
+                             "pass task= (skprospective stream: --task) to choose the head.")
+        if _task_key(task) in keys:
+            return keys.index(_task_key(task))
+        # Labels come back from the artifact's JSON: also match them by their text, so
+        # "1" (e.g. from a command line) finds the integer task 1.
+        by_text = [i for i, t in enumerate(self.tasks_) if str(t) == str(task)]
+        if len(by_text) == 1:
+            return by_text[0]
+        raise ValueError(f"Unknown task {task!r}; the artifact holds {self.tasks_}.")
 
     def _module_for(self, task):
         key = _task_key(task)
@@ -130,9 +256,16 @@ class StreamingPredictor:
             return torch.jit.freeze(torch.jit.trace(module, self._views[0].clone()))
 
     def reset(self):
-        """Forget the window: the next sample primes it again (start of a new trial)."""
+        """Forget the window: the next sample primes it again (start of a new trial).
+
+        Returns
+        -------
+        self : StreamingPredictor
+        """
         self._head = -1
         return self
+
+    # ----------------------------------------------------------------------- step
 
     def step(self, x, out=None):
         """Push one sensor sample and predict from the updated window.
@@ -143,7 +276,7 @@ class StreamingPredictor:
             Raw sensor sample (same units and column order as in training).
         out : ndarray of shape (n_outputs_,), default=None
             Write the prediction here instead of returning a new array (only
-            for multi-output estimators).
+            for multi-output models).
 
         Returns
         -------
@@ -163,22 +296,27 @@ class StreamingPredictor:
                 self._head = h = (self._head + 1) % w
                 self._rows[h] = x
                 self._rows[h + w] = x
-        with torch.inference_mode():
-            y = self._module(self._views[self._head])
+        if self._runner is not None:
+            y = self._runner.run(self._head)  # a view of the runner's output buffer
+        else:
+            with torch.inference_mode():
+                y = self._module(self._views[self._head])[0].numpy()
         if self._y_1d:
-            return y[0, 0].item()
+            return float(y[0])
         if out is None:
-            return y[0].numpy().astype(np.float64)
-        out[...] = y[0].numpy()
+            return y.astype(np.float64)  # a copy: the buffer is overwritten next step
+        out[...] = y
         return out
 
-    def export(self, path):
-        """Save the current task's module as TorchScript, with the streaming metadata.
+    # ------------------------------------------------------------ TorchScript (old)
 
-        The file loads with :func:`torch.jit.load` (``forward`` takes
-        ``(batch, window, n_features)`` float32 raw windows) or with
-        :meth:`from_torchscript`. Only load such files from sources you trust:
-        TorchScript files contain code.
+    def export(self, path):
+        """Deprecated: save the current task's module as TorchScript.
+
+        Use :func:`export_model` (ONNX or ``torch.export``) instead. The file loads
+        with :func:`torch.jit.load` (``forward`` takes ``(batch, window,
+        n_features)`` float32 raw windows) or with :meth:`from_torchscript`. Only
+        load such files from sources you trust: TorchScript files contain code.
 
         Parameters
         ----------
@@ -188,6 +326,11 @@ class StreamingPredictor:
         -------
         path : str or path
         """
+        warnings.warn(_TORCHSCRIPT_DEPRECATION.format(what="export()"), DeprecationWarning,
+                      stacklevel=2)
+        if self._runner is not None:
+            raise ValueError(f"A predictor running an artifact ({self.runtime}) has no "
+                             "TorchScript module to export.")
         module = self._module
         if not isinstance(module, torch.jit.ScriptModule):
             module = self._traced(module)
@@ -199,7 +342,10 @@ class StreamingPredictor:
 
     @classmethod
     def from_torchscript(cls, path):
-        """Streaming predictor from a file written by :meth:`export` (its one task only).
+        """Deprecated: streaming predictor from a file written by :meth:`export`.
+
+        Reads files written before device artifacts existed (its one task only); use
+        :func:`export_model` and :meth:`from_artifact` for new ones.
 
         Parameters
         ----------
@@ -209,6 +355,8 @@ class StreamingPredictor:
         -------
         predictor : StreamingPredictor
         """
+        warnings.warn(_TORCHSCRIPT_DEPRECATION.format(what="from_torchscript()"),
+                      DeprecationWarning, stacklevel=2)
         extra = {_META_FILE: ""}
         with _quiet_jit():
             module = torch.jit.load(str(path), map_location="cpu", _extra_files=extra)
@@ -218,17 +366,116 @@ class StreamingPredictor:
         self = cls.__new__(cls)
         self._estimator = None
         self._trace = True
+        self.runtime = "torchscript"
+        self.metadata = None
         self._setup(meta["window"], meta["n_features_in"], meta["n_outputs"], meta["y_1d"])
+        self.tasks_ = [meta["task"]]
         self._modules = {_task_key(meta["task"]): self._warm(module.eval())}
         self.task = meta["task"]
         self._module = module
         return self
 
 
+class _OnnxRunner:
+    """onnxruntime on the ring buffer: one IO binding per window slice, made up front."""
+
+    runtime = "onnxruntime"
+
+    def __init__(self, session):
+        self.session = session
+
+    def bind(self, rows, views, n_tasks, n_outputs):
+        import onnxruntime as ort
+
+        from ._artifact import INPUT_NAME, OUTPUT_NAME
+
+        self.output = np.zeros((1, n_tasks, n_outputs), dtype=np.float32)
+        out_value = ort.OrtValue.ortvalue_from_numpy(self.output)
+        # Each binding points at one slice of the ring buffer (shared memory: no copy).
+        self._inputs = [rows[h + 1 : h + 1 + len(views)][None] for h in range(len(views))]
+        self._values = [ort.OrtValue.ortvalue_from_numpy(v) for v in self._inputs]
+        self.bindings = []
+        for value in self._values:
+            binding = self.session.io_binding()
+            binding.bind_ortvalue_input(INPUT_NAME, value)
+            binding.bind_ortvalue_output(OUTPUT_NAME, out_value)
+            self.bindings.append(binding)
+        self._out_value = out_value
+        self.select(0)
+        for binding in self.bindings[:3]:  # first runs allocate the session's arenas
+            self.session.run_with_iobinding(binding)
+        return self
+
+    def select(self, index):
+        self.row = self.output[0, index]
+
+    def run(self, head):
+        # No RunOptions argument: an empty one costs ~0.1 ms per call in onnxruntime 1.32.
+        self.session.run_with_iobinding(self.bindings[head])
+        return self.row
+
+
+class _ExportRunner:
+    """The torch.export program's graph, called with its lifted weights (no pytree wrapper)."""
+
+    runtime = "torch.export"
+
+    def __init__(self, program):
+        self.program = program
+
+    def bind(self, rows, views, n_tasks, n_outputs):
+        self.views = views
+        self.forward = _direct_call(self.program)
+        with torch.inference_mode():
+            for _ in range(3):
+                self.forward(views[0])
+        self.index = 0
+        return self
+
+    def select(self, index):
+        self.index = index
+
+    def run(self, head):
+        with torch.inference_mode():
+            return self.forward(self.views[head])[0, self.index].numpy()
+
+
+def _direct_call(program):
+    """``program.module()`` without its per-call input checks and pytree (un)flattening.
+
+    The graph takes the lifted parameters, buffers and constants, then the input;
+    calling it directly halves the step time. Falls back to ``program.module()`` for
+    programs with other inputs or outputs (none of :func:`export_model`'s).
+    """
+    signature = program.graph_signature
+    state = {**program.state_dict, **program.constants}
+    lifted, simple = [], True
+    for spec in signature.input_specs:
+        kind = spec.kind.name
+        if kind == "USER_INPUT":
+            continue
+        if kind in ("PARAMETER", "BUFFER", "CONSTANT_TENSOR") and spec.target in state:
+            lifted.append(state[spec.target])
+        else:
+            simple = False
+    users = [s for s in signature.input_specs if s.kind.name == "USER_INPUT"]
+    outputs = signature.output_specs
+    simple = simple and len(users) == 1 and len(outputs) == 1 and (
+        outputs[0].kind.name == "USER_OUTPUT")
+    if not simple:
+        module = program.module()
+        return module
+    graph = program.graph_module
+
+    def forward(windows):
+        return graph(*lifted, windows)[0]
+
+    return forward
+
+
 @contextlib.contextmanager
 def _quiet_jit():
-    # TorchScript is deprecated upstream in favour of torch.export, but it is
-    # still the format a C++ or Python device runtime loads without this package.
+    # TorchScript is deprecated upstream (and here): only for files already written.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", category=DeprecationWarning)
         warnings.simplefilter("ignore", category=FutureWarning)

@@ -27,12 +27,13 @@ from sklearn.utils import TransformerTags, check_random_state
 from sklearn.utils._param_validation import Interval, StrOptions
 from sklearn.utils.validation import check_is_fitted, validate_data
 
-from .._utils import ordered_unique, safe_scale
+from .._utils import limited_threads, ordered_unique, safe_scale
 from ..metrics import r2
 from ..nn import BACKBONES, InferenceModule, MultiTaskNet, make_backbone
 from ..preprocessing import causal_window_indices
 from ..rehearsal import TaskBalancedReservoir
 from ._engine import OPTIMIZERS, train_module
+from ._recognizer import RESERVED_TASKS, fit_recognizer, recognizer_kind, recognizer_proba
 from ._task_data import prepare_task, split_tasks
 from ._validation import check_sequence, task_array
 
@@ -58,12 +59,13 @@ BASE_PARAMETERS = """\
     validation_fraction : float, default=0.2
         Final share of each task's samples (in time order) used for validation
         (early stopping) and, by default, as the pool of rehearsal time steps.
-    rehearsal_pool : {"validation", "all"}, default="validation"
-        Which time steps of a task the reservoir samples from: the validation part
-        (Algorithm 1 of the paper) or all of the task's samples (as experience
-        replay usually does). On the EPIC anchor experiment (5 speeds, Adam) replay
-        ended at mean/worst R² 0.970/0.933 with ``"validation"`` and 0.976/0.963 with
-        ``"all"`` (``benchmarks/strategies/README.md``).
+    rehearsal_pool : {"validation", "all"}, default="all"
+        Which time steps of a task the reservoir samples from: all of the task's
+        samples (as experience replay usually does; the default) or only its validation
+        part, the last ``validation_fraction`` (``"validation"``: Algorithm 1 of the
+        paper, the paper's setting). On short tasks the validation part is a few gait
+        cycles, so ``"all"`` rehearses far more of each task; the measurements behind
+        the default are in ``benchmarks/accuracy/results.md``.
     fit_mode : {"joint", "sequential"}, default="joint"
         What :meth:`fit` does with several tasks. ``"joint"``: learn them together
         (multitask learning; no strategy has anything to protect, so EWC/SI penalties
@@ -92,10 +94,37 @@ BASE_PARAMETERS = """\
         L2 penalty (the optimiser's ``weight_decay``).
     patience : int, default=10
         Early-stopping patience in epochs on the validation loss.
+    min_steps : int, default=0
+        At least this many optimiser steps per training run (task): a short task is
+        trained for more epochs than ``max_epochs`` until it has had them, and early
+        stopping does not stop it before. 0 leaves the budget to ``max_epochs``.
     callbacks : list of skorch callbacks, default=None
         Passed to every skorch training run (one per task and round).
     random_state : int, RandomState instance or None, default=None
         Seeds weight initialisation, batch order and reservoir sampling.
+    recognizer : {"features", "windows"} or None, default="features"
+        The mode recogniser learned with the tasks, so that ``predict(X, task="auto")``
+        can route each window to the head of its recognised task (task-free inference).
+        ``"features"``: a small classifier on the shared backbone's features (nearly free
+        at inference: the features are computed anyway); ``"windows"``: a small TCN of
+        its own on the windows (used for task-aware backbones such as PNN's, whose
+        features need the task). It is retrained after every task on the task's windows
+        and the rehearsal samples of the earlier ones, so without rehearsal it forgets
+        earlier modes too. None: no recogniser. A model with one task or a shared head
+        needs none.
+    recognizer_epochs : int, default=60
+        Training epochs of the recogniser after each task (its own early stopping may
+        end them sooner). 20 left the feature classifier unsure (accuracy 0.72) on two
+        modes that one sensor's level tells apart, where 60 reached 1.0
+        (``tests/evaluation/test_task_free.py`` is that stream).
+    n_threads : int, "auto" or None, default="auto"
+        Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
+        threadpoolctl) while the estimator fits, predicts or transforms; the caller's
+        settings are restored afterwards. ``"auto"`` is 1: these networks are small, so
+        a second thread barely speeds up a training alone, and two trainings on two
+        cores (``GridSearchCV(n_jobs=2)``, a process pool, a Dask worker per core) then
+        do not fight over the cores (``benchmarks/scale/results.md``). None leaves
+        torch's setting alone.
     verbose : int, default=0
         1 prints skorch's epoch table, 2 adds a progress bar.
 """
@@ -116,6 +145,8 @@ BASE_ATTRIBUTES = """\
         The fitted strategy (a clone of the one configured).
     buffer_ : TaskBalancedReservoir or None
         Kept time steps of every task (scaled), None without rehearsal.
+    recognizer_ : torch.nn.Module or None
+        The mode recogniser (see ``recognizer``), None when there is none.
     rehearsal_samples_ : dict
         Task label -> (windows, targets) rehearsed when the next task is learned.
     history_ : list of skorch History
@@ -184,8 +215,12 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "momentum": [Interval(Real, 0, 1, closed="left")],
         "weight_decay": [Interval(Real, 0, None, closed="left")],
         "patience": [Interval(Integral, 1, None, closed="left")],
+        "min_steps": [Interval(Integral, 0, None, closed="left")],
+        "recognizer": [StrOptions({"features", "windows"}), None],
+        "recognizer_epochs": [Interval(Integral, 1, None, closed="left")],
         "callbacks": [list, None],
         "random_state": ["random_state"],
+        "n_threads": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
         "verbose": ["verbose"],
     }
 
@@ -200,7 +235,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         window=32,
         rehearsal_size=3000,
         validation_fraction=0.2,
-        rehearsal_pool="validation",
+        rehearsal_pool="all",
         fit_mode="joint",
         batch_size=100,
         max_epochs=30,
@@ -209,8 +244,12 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         momentum=0.9,
         weight_decay=0.0,
         patience=10,
+        min_steps=0,
         callbacks=None,
         random_state=None,
+        recognizer="features",
+        recognizer_epochs=60,
+        n_threads="auto",
         verbose=0,
     ):
         self.backbone = backbone
@@ -229,8 +268,12 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         self.momentum = momentum
         self.weight_decay = weight_decay
         self.patience = patience
+        self.min_steps = min_steps
         self.callbacks = callbacks
         self.random_state = random_state
+        self.recognizer = recognizer
+        self.recognizer_epochs = recognizer_epochs
+        self.n_threads = n_threads
         self.verbose = verbose
 
     #: A strategy class whose constructor parameters are the estimator's own parameters
@@ -242,8 +285,9 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         if "__init__" in cls.__dict__:
             cls.__init__.__signature__ = _compose_signature(cls)
         if cls.__doc__:
-            doc = (cls.__doc__.replace("    %(base_parameters)s\n", BASE_PARAMETERS)
-                   .replace("    %(base_attributes)s\n", BASE_ATTRIBUTES))
+            # The blank line after each block ends the numpydoc section.
+            doc = (cls.__doc__.replace("    %(base_parameters)s\n", BASE_PARAMETERS + "\n")
+                   .replace("    %(base_attributes)s\n", BASE_ATTRIBUTES + "\n"))
             if cls._strategy_class is not None:
                 doc = doc.replace("    %(strategy_parameters)s\n",
                                   _docstring_section(cls._strategy_class.__doc__, "Parameters"))
@@ -329,9 +373,12 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         ----------
         X : array-like of shape (n_samples, n_features)
             Time-ordered sensor samples.
-        task : label or array-like of shape (n_samples,), default=None
+        task : label, array-like of shape (n_samples,), "auto" or "soft", default=None
             Which task head to use; may be None only when one task was learned
-            or the head is shared.
+            or the head is shared. ``"auto"``: each window goes to the head of the task
+            the mode recogniser finds most likely (task-free inference, decided window
+            by window, without decisions over time); ``"soft"``: the heads' predictions
+            blended by the recogniser's probabilities.
         sequence : array-like of shape (n_samples,), default=None
             Trial id of each sample; windows never cross a change of id.
 
@@ -340,10 +387,65 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         y_pred : ndarray of shape (n_samples,) or (n_samples, n_outputs)
             Predicted joint angle(s), in the units of ``y``.
         """
-        windows, task_index = self._inference_inputs(X, task, sequence)
-        out = _batched(self.module_, windows, task_index)
+        if isinstance(task, str) and task == "soft":
+            windows, _ = self._inference_inputs(X, None, sequence, need_task=False)
+            with limited_threads(self.n_threads):
+                proba = torch.as_tensor(self._task_proba(windows), dtype=torch.float32)
+                out = sum(_batched(self.module_, windows, torch.full(
+                    (len(windows),), t, dtype=torch.long)) * proba[:, [t]].numpy()
+                    for t in range(len(self.tasks_)))
+        else:
+            windows, task_index = self._inference_inputs(X, task, sequence)
+            with limited_threads(self.n_threads):
+                out = _batched(self.module_, windows, task_index)
         out = out * self.y_scale_ + self.y_mean_
         return out.ravel() if self._y_1d else out
+
+    def predict_task_proba(self, X, sequence=None):
+        """Probability of each task for each sample's window, from the mode recogniser.
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample.
+
+        Returns
+        -------
+        proba : ndarray of shape (n_samples, n_tasks)
+            Columns in the order of ``tasks_``; rows sum to 1.
+        """
+        windows, _ = self._inference_inputs(X, None, sequence, need_task=False)
+        with limited_threads(self.n_threads):
+            return self._task_proba(windows)
+
+    def predict_task(self, X, sequence=None):
+        """The most likely task of each sample's window (the mode recogniser's decision).
+
+        Parameters
+        ----------
+        X : array-like of shape (n_samples, n_features)
+            Time-ordered sensor samples.
+        sequence : array-like of shape (n_samples,), default=None
+            Trial id of each sample.
+
+        Returns
+        -------
+        task : ndarray of shape (n_samples,), dtype object
+            Labels from ``tasks_``.
+        """
+        proba = self.predict_task_proba(X, sequence=sequence)
+        return np.array(self.tasks_, dtype=object)[proba.argmax(axis=1)]
+
+    def _task_proba(self, windows):
+        if getattr(self, "recognizer_", None) is None:
+            reason = ("it learned one task" if len(self.tasks_) < 2 else
+                      "its head is shared" if self.head == "shared" else
+                      "recognizer=None")
+            raise ValueError(f"task='auto'/'soft' and predict_task need a mode recogniser; "
+                             f"this estimator has none ({reason}).")
+        return recognizer_proba(self, windows)
 
     def score(self, X, y, task=None, sequence=None, sample_weight=None):
         """R² of :meth:`predict` over all samples (see :func:`skprospective.metrics.r2`).
@@ -390,7 +492,8 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         check_is_fitted(self)
         need_task = self.module_.task_aware_backbone
         windows, index = self._inference_inputs(X, task, sequence, need_task=need_task)
-        return _batched(self.module_.features, windows, index)
+        with limited_threads(self.n_threads):
+            return _batched(self.module_.features, windows, index)
 
     def fit_transform(self, X, y, task=None, sequence=None):
         """:meth:`fit`, then the backbone features of ``X`` (see :meth:`transform`).
@@ -449,7 +552,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
             self.x_scale_, dtype=torch.float32
         )
         target = torch.as_tensor((y - self.y_mean_) / self.y_scale_, dtype=torch.float32)
-        with torch.enable_grad():
+        with torch.enable_grad(), limited_threads(self.n_threads):
             loss = ((self.module_(scaled[idx], task_index) - target) ** 2).sum()
             (grad,) = torch.autograd.grad(loss, x_raw)
         return grad.numpy().astype(np.float64)
@@ -482,7 +585,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         saved_private = {k: v for k, v in vars(self).items() if k.startswith("_y_")}
         try:
             X, y, tasks, sequence = self._check_training_data(X, y, task, sequence, reset)
-            with torch.random.fork_rng(devices=[]):
+            with torch.random.fork_rng(devices=[]), limited_threads(self.n_threads):
                 learn(X, y, tasks, sequence)
         except BaseException:
             for key in [k for k in vars(self) if k.endswith("_") or k.startswith("_y_")]:
@@ -510,6 +613,11 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
                 f"{self.n_outputs_}."
             )
         tasks = task_array(task, len(X))
+        reserved = [t for t in RESERVED_TASKS if np.any(tasks == t)]
+        if reserved:
+            raise ValueError(f"Task label(s) {reserved} are reserved: predict(task='auto') "
+                             "routes by the mode recogniser and task='soft' blends heads. "
+                             "Rename the task.")
         sequence = check_sequence(sequence, len(X))
         return X, y, tasks, sequence
 
@@ -538,6 +646,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
             else None
         )
         self.rehearsal_samples_ = {}
+        self.recognizer_ = None
         self.tasks_ = []
         self.history_ = []
 
@@ -546,6 +655,8 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
             split, self._task_index(split.label),
             scaling=tuple(getattr(self, name) for name in SCALING), window=self.window,
             rehearsal_pool=self.rehearsal_pool, horizon=self.strategy_.rehearsal_horizon,
+            feature_names=(tuple(str(f) for f in self.feature_names_in_)
+                           if hasattr(self, "feature_names_in_") else None),
         )
 
     def _task_index(self, label):
@@ -568,6 +679,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
             batch_size=self.batch_size,
             max_epochs=self.max_epochs,
             patience=self.patience,
+            min_steps=self.min_steps,
             strategy=self.strategy_,
             callbacks=self.callbacks,
             verbose=self.verbose,
@@ -646,6 +758,9 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
             self.strategy_.end_task(self.module_, data, self._train_auxiliary, generator)
             self._offer(split.label, prepared)
             self._rebuild_rehearsal(generator)
+            others = [(w, self.tasks_.index(label)) for label, (w, _) in
+                      self.rehearsal_samples_.items() if label != split.label]
+            self._update_recognizer([(data.windows, data.index), *others], seed)
 
     def _fit_joint(self, X, y, tasks, sequence):
         splits = split_tasks(X, y, tasks, sequence, self.validation_fraction, self.window)
@@ -689,8 +804,22 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         if self.strategy_.rehearsal_depends_on_model:
             train_round("in the second joint round (rehearsal rebuilt with the trained model)")
             self._rebuild_rehearsal(generator)
+        self._update_recognizer([(d.windows, d.index) for d in datas], seed)
 
-    def _task_indices(self, task, n_samples):
+    def _update_recognizer(self, parts, seed):
+        """Retrain the mode recogniser on (windows, task index) parts of every known task."""
+        if recognizer_kind(self) is None:
+            self.recognizer_ = None
+            return
+        windows = torch.cat([w for w, _ in parts])
+        labels = torch.cat([torch.full((len(w),), i, dtype=torch.long) for w, i in parts])
+        self.recognizer_ = fit_recognizer(self, windows, labels, seed + 104729)
+
+    def _task_indices(self, task, n_samples, windows=None):
+        if isinstance(task, str) and task in RESERVED_TASKS:
+            if windows is None or task == "soft":
+                raise ValueError(f"task={task!r} is for predict; here name the task head.")
+            return self._task_proba(windows).argmax(axis=1).astype(np.int64)
         if task is None:
             if len(self.tasks_) == 1 or self.head == "shared":
                 return np.zeros(n_samples, dtype=np.int64)
@@ -709,12 +838,13 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
     def _inference_inputs(self, X, task, sequence, need_task=True):
         check_is_fitted(self)
         X = validate_data(self, X, dtype=np.float64, reset=False)
-        task_index = (
-            torch.as_tensor(self._task_indices(task, len(X))) if need_task else None
-        )
         xs = ((X - self.x_mean_) / self.x_scale_).astype(np.float32)
         idx = causal_window_indices(len(xs), self.window, check_sequence(sequence, len(X)))
-        return torch.as_tensor(xs[idx]), task_index
+        windows = torch.as_tensor(xs[idx])
+        task_index = (
+            torch.as_tensor(self._task_indices(task, len(X), windows)) if need_task else None
+        )
+        return windows, task_index
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()

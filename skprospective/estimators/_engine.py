@@ -107,6 +107,29 @@ class _TrainingNet(NeuralNet):
 OPTIMIZERS = {"adam": torch.optim.Adam, "sgd": torch.optim.SGD}
 
 
+class _EarlyStopping(EarlyStopping):
+    """skorch's early stopping that never stops before ``min_epochs`` epochs have run.
+
+    The best epoch is tracked from the first epoch on; the patience only counts once the
+    minimum budget is spent, so a short task still gets its ``min_steps`` updates.
+    """
+
+    def __init__(self, *args, min_epochs=0, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.min_epochs = min_epochs
+
+    def on_epoch_end(self, net, **kwargs):
+        if len(net.history) >= self.min_epochs:
+            return super().on_epoch_end(net, **kwargs)
+        patience = self.patience
+        self.patience = float("inf")  # within the minimum budget: track the best, never stop
+        try:
+            super().on_epoch_end(net, **kwargs)
+        finally:
+            self.patience = patience
+            self.misses_ = min(self.misses_, patience - 1)
+
+
 def _silent(*args, **kwargs):
     pass
 
@@ -124,10 +147,13 @@ def train_module(
     batch_size=100,
     max_epochs=10,
     patience=10,
+    min_steps=0,
     strategy=None,
     callbacks=None,
     verbose=0,
     describe="",
+    criterion=nn.MSELoss,
+    criterion_params=None,
 ):
     """Train ``module`` in place on tensors with the project's skorch loop.
 
@@ -140,11 +166,19 @@ def train_module(
     valid : tuple (X_valid, y_valid), default=None
         Data for early stopping; without it, early stopping watches the training loss.
     optimizer : {"adam", "sgd"}
+    min_steps : int, default=0
+        At least this many optimiser steps: the run lasts at least
+        ``ceil(min_steps / batches per epoch)`` epochs (more than ``max_epochs`` for a
+        short task) and early stopping does not stop it before.
     strategy : Strategy, default=None
         Supplies the penalty, gradient and step hooks.
     callbacks : list of skorch callbacks or (name, callback) pairs, default=None
     describe : str
         Where this run is in the bigger picture, for error messages.
+    criterion : torch loss class, default=nn.MSELoss
+        The loss (a mode recogniser trains with ``nn.CrossEntropyLoss``).
+    criterion_params : dict, default=None
+        Keyword arguments of the loss (e.g. class ``weight``).
 
     Returns
     -------
@@ -154,13 +188,15 @@ def train_module(
     if optimizer == "sgd":
         optimizer_kwargs["optimizer__momentum"] = momentum
     monitor = "valid_loss" if valid is not None else "train_loss"
+    n_batches = math.ceil(len(y) / batch_size)
+    min_epochs = math.ceil(min_steps / max(n_batches, 1))
     run_callbacks = [
         ("strategy_hooks", StrategyHooks(strategy, describe)),
         (
             "early_stopping",
-            EarlyStopping(
+            _EarlyStopping(
                 monitor=monitor, patience=patience, load_best=True,
-                sink=print if verbose else _silent,
+                sink=print if verbose else _silent, min_epochs=min_epochs,
             ),
         ),
     ]
@@ -170,11 +206,11 @@ def train_module(
         run_callbacks.append(cb if isinstance(cb, tuple) else (f"user_{i}", cb))
     net = _TrainingNet(
         module=module,
-        criterion=nn.MSELoss,
+        criterion=criterion,
         optimizer=OPTIMIZERS[optimizer],
         lr=lr,
         batch_size=batch_size,
-        max_epochs=max_epochs,
+        max_epochs=max(max_epochs, min_epochs),
         train_split=predefined_split(Dataset(*valid)) if valid is not None else None,
         iterator_train=TensorBatches,
         iterator_train__shuffle=True,
@@ -184,6 +220,7 @@ def train_module(
         device="cpu",
         penalty=None if strategy is None else strategy.penalty,
         **optimizer_kwargs,
+        **{f"criterion__{k}": v for k, v in (criterion_params or {}).items()},
     )
     net.fit(X, y)
     stopper = dict(net.callbacks_)["early_stopping"]

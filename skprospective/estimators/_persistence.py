@@ -7,21 +7,29 @@ strategy and the rehearsal reservoir. :func:`load_model` reads it with
 ``torch.load(weights_only=True)``, which refuses to run code from the file, so a model
 from an untrusted source cannot execute anything when loaded (it can still predict
 badly: validate it before it drives a device).
+
+Format version 2 stores rehearsal windows compactly: the windows kept for a task
+overlap, so each task's distinct sample rows are stored once and the windows as int32
+indices into them (the reservoir's own ``state_dict`` does the same for its kept
+steps). Files of version 1 (every window stored whole) still load.
 """
 
+import pickle
 import warnings
 
 import numpy as np
 import torch
 from sklearn.utils.validation import check_is_fitted
 
+from ..rehearsal._buffer import pack_rows
 from ..strategies import STRATEGIES, Strategy
 from ._base import SCALING
 from ._prospective import ProspectiveRehearsalRegressor
 from ._task_incremental import TaskIncrementalRegressor
 
 FORMAT = "skprospective-model"
-VERSION = 1
+#: 1: rehearsal windows stored whole; 2: as distinct rows plus indices.
+VERSION = 2
 
 ESTIMATORS = {cls.__name__: cls for cls in (TaskIncrementalRegressor,
                                              ProspectiveRehearsalRegressor)}
@@ -83,12 +91,29 @@ def fitted_state(estimator):
         "buffer": None if estimator.buffer_ is None else estimator.buffer_.state_dict(),
         "rehearsal": {
             "labels": list(estimator.rehearsal_samples_),
-            "samples": [list(v) for v in estimator.rehearsal_samples_.values()],
+            "samples": [[_pack(part) for part in v]
+                        for v in estimator.rehearsal_samples_.values()],
         },
     }
     if hasattr(estimator, "feature_names_in_"):
         state["feature_names_in"] = [str(f) for f in estimator.feature_names_in_]
     return state
+
+
+def _pack(part):
+    """A rehearsal windows tensor ``(m, window, n_features)`` as its distinct rows plus
+    int32 indices (exact: rows are compared bit for bit); other parts unchanged."""
+    if not (isinstance(part, torch.Tensor) and part.ndim == 3 and part.is_floating_point()
+            and part.numel()):
+        return part
+    rows, (index,) = pack_rows(part.detach().cpu().contiguous().numpy())
+    return {"rows": torch.as_tensor(rows), "index": torch.as_tensor(index)}
+
+
+def _unpack(part):
+    if isinstance(part, dict):  # written by _pack (format 2)
+        return part["rows"][part["index"].long()]
+    return part
 
 
 def restore_fitted_state(estimator, state):
@@ -108,7 +133,7 @@ def restore_fitted_state(estimator, state):
     if state["buffer"] is not None:
         estimator.buffer_.load_state_dict(state["buffer"])
     estimator.rehearsal_samples_ = {
-        label: tuple(v)
+        label: tuple(_unpack(part) for part in v)
         for label, v in zip(state["rehearsal"]["labels"], state["rehearsal"]["samples"])
     }
     estimator.history_ = [None] * state["n_runs"]
@@ -169,7 +194,7 @@ def load_model(path):
     --------
     See :func:`save_model`.
     """
-    archive = torch.load(path, weights_only=True)
+    archive = _read(path)
     if not isinstance(archive, dict) or archive.get("format") != FORMAT:
         raise ValueError(f"{path} is not an skprospective model file.")
     if archive["version"] > VERSION:
@@ -178,3 +203,29 @@ def load_model(path):
         )
     estimator = ESTIMATORS[archive["class"]](**_restored_params(archive["params"]))
     return restore_fitted_state(estimator, archive["state"])
+
+
+def _read(path):
+    """``torch.load(path, weights_only=True)``, with one clear error for other files.
+
+    A file that is not a ``torch.save`` archive of plain values and tensors raises
+    ``ValueError`` saying so; torch's own message (which suggests loading without
+    ``weights_only``, i.e. running the file's code) is never passed on. A missing or
+    unreadable file raises the ``OSError``.
+    """
+    try:
+        return torch.load(path, weights_only=True)
+    except OSError:
+        raise
+    except pickle.UnpicklingError as error:
+        if "weights only load failed" in str(error).lower():
+            reason = ("it holds Python objects other than plain values and tensors, which "
+                      "load_model refuses to unpickle")
+        else:
+            reason = "it is not a torch.save archive"
+    except RuntimeError as error:
+        reason = ("it is a TorchScript file" if "torchscript" in str(error).lower()
+                  else "it is not a torch.save archive")
+    except Exception:  # truncated or foreign bytes: EOFError, KeyError, zip errors...
+        reason = "it is not a torch.save archive"
+    raise ValueError(f"{path} is not an skprospective model file: {reason}.") from None

@@ -61,7 +61,8 @@ def split_tasks(X, y, tasks, sequence, validation_fraction, window):
     return splits
 
 
-def prepare_task(split, index, *, scaling, window, rehearsal_pool, horizon):
+def prepare_task(split, index, *, scaling, window, rehearsal_pool, horizon,
+                 feature_names=None):
     """Scaled windows, transitions and rehearsal pool of one task.
 
     Parameters
@@ -76,6 +77,8 @@ def prepare_task(split, index, *, scaling, window, rehearsal_pool, horizon):
         Which steps are offered to the reservoir.
     horizon : int
         Recorded steps after each offered step the reservoir keeps (imagination).
+    feature_names : tuple of str, default=None
+        The input columns' names, passed on to the strategies.
 
     Returns
     -------
@@ -100,6 +103,9 @@ def prepare_task(split, index, *, scaling, window, rehearsal_pool, horizon):
         scaling=scaling,
         buffer_extras=rehearsal_paths(xs, ys, segment, start, horizon),
         transition_windows=torch.as_tensor(extended[k, 1:]),
+        series=(torch.as_tensor(xs[:n_train]), torch.as_tensor(ys[:n_train]),
+                np.asarray(segment[:n_train])),
+        feature_names=feature_names,
     )
     return PreparedTask(
         data=data,

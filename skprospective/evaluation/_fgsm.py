@@ -76,7 +76,7 @@ class FGSM(BaseEstimator):
     2015; the appendix of Dey et al. 2025), where ``J`` is the summed squared error of
     the estimator's predictions against ``y`` and ``s`` is the per-feature std of the
     ``X`` being perturbed (``scale="std"``, the default: ``tau`` is in units of input
-    standard deviations, like :class:`GaussianNoise`'s level and like an attack on
+    standard deviations, like :class:`~skprospective.preprocessing.GaussianNoise`'s level and like an attack on
     standardised inputs) or ``1`` (``scale="raw"``: ``tau`` in the input's own units).
     ``tau=0`` is the identity; samples whose gradient is exactly zero are not moved.
 
@@ -94,7 +94,7 @@ class FGSM(BaseEstimator):
     - ``"finite_difference"``: a black-box fallback for any estimator with ``predict``,
       such as ``make_pipeline(CausalWindows(16), StandardScaler(), Ridge())``: central
       differences of the loss with step ``eps * std_j``, assuming each prediction depends
-      only on the last ``window`` samples (true for :class:`CausalWindows` pipelines).
+      only on the last ``window`` samples (true for :class:`~skprospective.preprocessing.CausalWindows` pipelines).
       It is exact for linear models. For piecewise-constant models (trees, forests) the
       gradient is zero almost everywhere; use a larger ``eps`` to get a secant direction
       at the attack scale.
@@ -132,7 +132,7 @@ class FGSM(BaseEstimator):
 
     See Also
     --------
-    GaussianNoise : Random perturbation of the same kind of scale.
+    skprospective.preprocessing.GaussianNoise : Random perturbation of the same kind of scale.
 
     Examples
     --------

@@ -18,7 +18,10 @@ METRICS = {"r2": r2, "rmse": rmse, "nrmse": nrmse}
 class ContinualResult:
     """Stage x task score matrices of one task-incremental run.
 
-    Attributes
+    Returned by :func:`task_incremental`; the parameters are kept as attributes of the
+    same names.
+
+    Parameters
     ----------
     tasks : list
         Task labels in the order learned; stage ``i`` is "after learning ``tasks[i]``".
@@ -57,11 +60,32 @@ class ContinualResult:
 
         The paper's ε is a prediction error and its appendix tables are RMSE, hence the
         default; ``"nrmse"`` makes BWT unitless (comparable across joints and datasets).
+
+        Parameters
+        ----------
+        metric : {"rmse", "nrmse"}, default="rmse"
+            The error matrix to use (R² is a score, not an error).
+
+        Returns
+        -------
+        bwt : ndarray of shape (n_tasks - 1,)
+            See :func:`skprospective.metrics.backward_transfer`.
         """
         return backward_transfer(self._error_matrix(metric))
 
     def forgetting_ratio(self, metric="rmse"):
-        """FR(t), t = 1..T-1, from the ``"rmse"`` or ``"nrmse"`` matrix."""
+        """FR(t), t = 1..T-1, from the ``"rmse"`` or ``"nrmse"`` matrix.
+
+        Parameters
+        ----------
+        metric : {"rmse", "nrmse"}, default="rmse"
+            The error matrix to use (R² is a score, not an error).
+
+        Returns
+        -------
+        fr : ndarray of shape (n_tasks - 1,)
+            See :func:`skprospective.metrics.forgetting_ratio`.
+        """
         return forgetting_ratio(self._error_matrix(metric))
 
     def _error_matrix(self, metric):
@@ -76,6 +100,11 @@ class ContinualResult:
         Columns: ``stage`` (index), ``trained_on`` (the stage's task), ``task`` (the task
         scored), ``metric``, ``value``, ``seen`` (whether ``task`` was learned by then)
         and ``fit_seconds`` (the stage's training time).
+
+        Returns
+        -------
+        frame : pandas.DataFrame
+            The long table.
         """
         rows = []
         for metric, M in self.matrices.items():
@@ -92,6 +121,11 @@ class ContinualResult:
         ``forgetting_ratio`` is FR(t) of the task (NaN for the last one, which nothing
         came after), ``backward_transfer`` is BWT at the stage that learned it (NaN for
         the first stage).
+
+        Returns
+        -------
+        frame : pandas.DataFrame
+            Indexed by task, in the order learned.
         """
         n = len(self.tasks)
         frame = self.final

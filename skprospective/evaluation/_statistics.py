@@ -20,6 +20,16 @@ _STARS = ((1e-4, "****"), (1e-3, "***"), (1e-2, "**"), (0.05, "*"))
 def stars(pvalue):
     """Star notation of a p-value: ``****`` < 1e-4, ``***`` < 1e-3, ``**`` < 1e-2, ``*`` < 0.05, else ``ns``.
 
+    Parameters
+    ----------
+    pvalue : float
+        A (corrected) p-value.
+
+    Returns
+    -------
+    stars : str
+        ``"****"``, ``"***"``, ``"**"``, ``"*"`` or ``"ns"``.
+
     Examples
     --------
     >>> [stars(p) for p in (5e-5, 5e-4, 5e-3, 0.04, 0.05)]
@@ -45,7 +55,9 @@ def _rank_biserial(diff):
 class Comparison:
     """Result of :func:`compare`.
 
-    Attributes
+    The parameters are kept as attributes of the same names.
+
+    Parameters
     ----------
     statistic : float
         Wilcoxon statistic as returned by :func:`scipy.stats.wilcoxon`.
@@ -65,6 +77,7 @@ class Comparison:
     median_difference : float
         Median of ``a - b``.
     alternative : str
+        The alternative hypothesis tested (``"two-sided"``, ``"greater"``, ``"less"``).
     """
 
     statistic: float
@@ -78,7 +91,13 @@ class Comparison:
     alternative: str
 
     def to_dict(self):
-        """The fields as a plain dict."""
+        """The fields as a plain dict.
+
+        Returns
+        -------
+        fields : dict
+            Field name to value (JSON-friendly).
+        """
         return asdict(self)
 
 

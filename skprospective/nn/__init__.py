@@ -5,11 +5,13 @@ Nothing here knows about scikit-learn.
 
 from ._backbones import BACKBONES, get_backbone_class, make_backbone
 from ._dynamics import DynamicsModel
+from ._ensemble import DynamicsEnsemble, Rollout
 from ._heads import FeedForwardHead, MultiTaskNet
 from ._inference import InferenceModule
 from ._lstm import LSTMBackbone
 from ._mlp import LinearBackbone, MLPBackbone
 from ._pnn import LATERALS, ProgressiveColumns
+from ._recognizer import FeatureClassifier, WindowClassifier
 from ._sizing import backbone_parameter_table, count_parameters, size_backbone
 from ._tcn import TCNBackbone
 from ._transformer import TransformerBackbone
@@ -17,7 +19,9 @@ from ._transformer import TransformerBackbone
 __all__ = [
     "BACKBONES",
     "LATERALS",
+    "DynamicsEnsemble",
     "DynamicsModel",
+    "FeatureClassifier",
     "FeedForwardHead",
     "InferenceModule",
     "LSTMBackbone",
@@ -25,8 +29,10 @@ __all__ = [
     "MLPBackbone",
     "MultiTaskNet",
     "ProgressiveColumns",
+    "Rollout",
     "TCNBackbone",
     "TransformerBackbone",
+    "WindowClassifier",
     "backbone_parameter_table",
     "count_parameters",
     "get_backbone_class",

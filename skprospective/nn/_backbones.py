@@ -20,6 +20,17 @@ BACKBONES = {
 def get_backbone_class(name):
     """The backbone class registered as ``name``.
 
+    Parameters
+    ----------
+    name : str
+        A key of :data:`BACKBONES`: ``"tcn"``, ``"lstm"``, ``"transformer"``, ``"mlp"``
+        or ``"linear"``.
+
+    Returns
+    -------
+    cls : type
+        The backbone's class.
+
     Raises
     ------
     ValueError

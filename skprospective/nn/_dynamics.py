@@ -42,6 +42,20 @@ class DynamicsModel(nn.Module):
         )
 
     def forward(self, x, y):
+        """Predicted next sample ``x + net([x, y])``.
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, n_features) or (batch, history, n_features)
+            The current sample, or the last ``history`` samples (newest last).
+        y : Tensor of shape (batch, n_outputs)
+            The joint angle commanded at the current sample.
+
+        Returns
+        -------
+        x_next : Tensor of shape (batch, n_features)
+            The predicted next sample.
+        """
         if x.dim() == 3:
             # A window of history: predict the increment from its newest sample.
             return x[:, -1] + self.net(torch.cat([x.flatten(1), y], dim=1))

@@ -7,6 +7,15 @@ from torch import nn
 class FeedForwardHead(nn.Module):
     """Two-layer feed-forward head ``features -> hidden -> outputs``.
 
+    Parameters
+    ----------
+    in_features : int
+        Width of the backbone's feature vector.
+    hidden : int
+        Width of the hidden layer (ReLU).
+    out_features : int
+        Number of predicted joint angles.
+
     Examples
     --------
     >>> import torch
@@ -21,6 +30,18 @@ class FeedForwardHead(nn.Module):
         )
 
     def forward(self, z):
+        """Outputs of the head.
+
+        Parameters
+        ----------
+        z : Tensor of shape (batch, in_features)
+            Backbone features.
+
+        Returns
+        -------
+        out : Tensor of shape (batch, out_features)
+            The head's predictions (scaled units inside the estimators).
+        """
         return self.net(z)
 
 
@@ -72,12 +93,40 @@ class MultiTaskNet(nn.Module):
         return getattr(self.backbone, "task_aware", False)
 
     def features(self, windows, task=None):
-        """Backbone features f_s(window); ``task`` only for task-aware backbones."""
+        """Backbone features f_s(window); ``task`` only for task-aware backbones.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first.
+        task : Tensor of shape (batch,) of int, default=None
+            Task index of each window; needed by task-aware backbones only
+            (:class:`ProgressiveColumns`).
+
+        Returns
+        -------
+        features : Tensor of shape (batch, out_features)
+            One feature vector per window.
+        """
         if self.task_aware_backbone:
             return self.backbone(windows, task)
         return self.backbone(windows)
 
     def forward(self, windows, task):
+        """Predictions of each window's own task head.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first.
+        task : Tensor of shape (batch,) of int
+            Task index of each window (its head; ignored with a shared head).
+
+        Returns
+        -------
+        out : Tensor of shape (batch, n_outputs)
+            The predictions, in the estimator's scaled units.
+        """
         z = self.features(windows, task)
         if len(self.heads) == 1:
             return self.heads[0](z)

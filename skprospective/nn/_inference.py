@@ -42,8 +42,24 @@ class InferenceModule(nn.Module):
             self.register_buffer(name, torch.as_tensor(value, dtype=torch.float32))
 
     def forward(self, windows):
+        """Raw joint angles of raw sensor windows.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Raw (unscaled) causal windows, float32, oldest row first.
+
+        Returns
+        -------
+        angles : Tensor of shape (batch, n_outputs)
+            Raw joint angles (the target's units) of the task this module serves.
+        """
         x = (windows - self.x_mean) / self.x_scale
-        if self.task_aware:
+        if self.task_aware and hasattr(self.backbone, "column_features"):
+            # Progressive columns: a static number of columns (the task's and those before
+            # it), so the module traces and exports without data-dependent shapes.
+            z = self.backbone.column_features(x, self.task_index + 1)[self.task_index]
+        elif self.task_aware:
             z = self.backbone(x, torch.full((x.shape[0],), self.task_index, dtype=torch.long))
         else:
             z = self.backbone(x)

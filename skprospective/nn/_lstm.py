@@ -70,10 +70,32 @@ class LSTMBackbone(nn.Module):
         """Top-layer hidden outputs at every window position, ``(batch, window, hidden_size)``.
 
         Before dropout and projection; position ``t`` only depends on rows ``<= t``.
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first.
+
+        Returns
+        -------
+        outputs : Tensor of shape (batch, window, hidden_size)
+            The top layer's hidden output at every position.
         """
         return self.lstm(x)[0]
 
     def forward(self, x):
+        """Features of each window: the top layer's output at the present row.
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first (the last row is the present).
+
+        Returns
+        -------
+        features : Tensor of shape (batch, out_features)
+            One feature vector per window.
+        """
         last = self.forward_sequence(x)[:, -1]
         return self.proj(self.dropout(last))
 

@@ -74,6 +74,18 @@ class MLPBackbone(nn.Module):
         self.out_features = out_features
 
     def forward(self, x):
+        """Features of each flattened window.
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first (the last row is the present).
+
+        Returns
+        -------
+        features : Tensor of shape (batch, out_features)
+            One feature vector per window.
+        """
         return self.layers(x)
 
 
@@ -120,6 +132,18 @@ class LinearBackbone(nn.Module):
         self.out_features = out_features
 
     def forward(self, x):
+        """Features of each flattened window (one linear map).
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first (the last row is the present).
+
+        Returns
+        -------
+        features : Tensor of shape (batch, out_features)
+            One feature vector per window.
+        """
         return self.layers(x)
 
 

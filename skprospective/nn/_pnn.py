@@ -25,6 +25,7 @@ from torch import nn
 
 from ._tcn import TCNBackbone
 
+#: The ``lateral=`` choices of :class:`ProgressiveColumns` (and of the PNN strategy).
 LATERALS = ("auto", "blocks", "features")
 
 
@@ -130,22 +131,84 @@ class ProgressiveColumns(nn.Module):
         )
 
     def ensure_columns(self, n):
-        """Add columns until there are ``n`` (no-op when there are already enough)."""
+        """Add columns until there are ``n`` (no-op when there are already enough).
+
+        Parameters
+        ----------
+        n : int
+            The number of columns wanted (the number of tasks).
+        """
         while len(self.columns) < n:
             self.add_column()
 
     def freeze_except(self, index):
-        """Make column ``index`` trainable and every other column frozen."""
+        """Make column ``index`` trainable and every other column frozen.
+
+        Parameters
+        ----------
+        index : int
+            The column (task) to train.
+        """
         for i, column in enumerate(self.columns):
             column.requires_grad_(i == index)
         self.train(self.training)
 
     def train(self, mode=True):
+        """Set training mode, keeping frozen columns in eval mode.
+
+        Parameters
+        ----------
+        mode : bool, default=True
+            Training (True) or evaluation (False) mode for the trainable columns.
+
+        Returns
+        -------
+        self : ProgressiveColumns
+        """
         super().train(mode)
         for column in self.columns:
             if column.frozen:
                 column.eval()
         return self
+
+    def column_features(self, windows, n):
+        """Feature vectors of the first ``n`` columns, with no data-dependent control flow.
+
+        Column ``k``'s features are what :meth:`forward` gives a window of task ``k``;
+        columns ``k + 1, ...`` never influence them. ``n`` is a Python int, so the
+        computation has static shapes: this is the method exporters (``torch.export``,
+        ONNX) trace, where :meth:`forward` must read the largest task index from its
+        ``task`` tensor.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first.
+        n : int
+            How many columns (from the first) to run, ``1 <= n <= len(columns)``.
+
+        Returns
+        -------
+        features : list of n Tensors of shape (batch, out_features)
+            Element ``k``: the features of column ``k``.
+
+        Examples
+        --------
+        >>> import torch
+        >>> from functools import partial
+        >>> from skprospective.nn import TCNBackbone
+        >>> net = ProgressiveColumns(partial(TCNBackbone, 3, 16, channels=8))
+        >>> net.add_column()
+        >>> x = torch.zeros(4, 16, 3)
+        >>> [f.shape for f in net.column_features(x, 2)]
+        [torch.Size([4, 8]), torch.Size([4, 8])]
+        >>> bool(torch.equal(net.column_features(x, 2)[1], net(x, torch.ones(4, dtype=torch.long))))
+        True
+        """
+        n = int(n)
+        if not 1 <= n <= len(self.columns):
+            raise ValueError(f"n must be between 1 and {len(self.columns)} columns, got {n}.")
+        return self._features(windows, n)
 
     def _features(self, x, n):
         """Feature vectors of the first ``n`` columns, each ``(batch, out_features)``."""
@@ -177,6 +240,20 @@ class ProgressiveColumns(nn.Module):
         return out
 
     def forward(self, windows, task):
+        """Features of each window from its own task's column.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first.
+        task : Tensor of shape (batch,) of int
+            Task index (column) of each window.
+
+        Returns
+        -------
+        features : Tensor of shape (batch, out_features)
+            One feature vector per window.
+        """
         # Columns beyond the batch's largest task are not needed; under tracing the
         # shapes must not depend on values, so every column runs.
         if torch.jit.is_tracing() or task.numel() == 0:

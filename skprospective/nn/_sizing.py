@@ -89,7 +89,7 @@ def size_backbone(
         Backbone that sets the budget when ``target_parameters`` is None.
     backbone_kwargs : dict or None, default=None
         Fixed arguments of the sized backbone (e.g. ``{"num_layers": 2}``); must
-        not include its width parameter (:data:`WIDTH_PARAMETERS`), which is searched.
+        not include its width parameter (``skprospective.nn._sizing.WIDTH_PARAMETERS``), which is searched.
     **reference_kwargs
         Arguments of the reference backbone (default: its defaults).
 
@@ -175,10 +175,13 @@ def backbone_parameter_table(
         Window shape.
     backbones : list of str or None, default=None
         Names to size; ``None`` means all of :data:`~skprospective.nn.BACKBONES`.
-    target_parameters, reference, **reference_kwargs
+    target_parameters, reference : int or None, str
         The budget, as in :func:`size_backbone`.
     backbone_kwargs : dict or None, default=None
         Fixed arguments per backbone name, e.g. ``{"lstm": {"num_layers": 2}}``.
+    **reference_kwargs : dict
+        Arguments of the reference backbone that sets the budget, as in
+        :func:`size_backbone`.
 
     Returns
     -------

@@ -74,5 +74,17 @@ class TCNBackbone(nn.Module):
         self.out_features = channels
 
     def forward(self, x):
+        """Features of each window: the top block's output at the present row.
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first (the last row is the present).
+
+        Returns
+        -------
+        features : Tensor of shape (batch, out_features)
+            One feature vector per window.
+        """
         # (batch, window, features) -> (batch, features, window) for Conv1d
         return self.blocks(x.transpose(1, 2))[:, :, -1]

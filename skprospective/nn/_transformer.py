@@ -108,6 +108,16 @@ class TransformerBackbone(nn.Module):
         """Encoder outputs at every window position, ``(batch, length, d_model)``.
 
         Position ``t`` only depends on rows ``<= t`` (causal mask).
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, length, n_features)
+            Causal windows, oldest row first (``length`` at most ``window``).
+
+        Returns
+        -------
+        outputs : Tensor of shape (batch, length, d_model)
+            The encoder's output at every position.
         """
         length = x.shape[1]
         # Skipped under torch.jit.trace (the length is fixed there, and the check would warn).
@@ -118,6 +128,18 @@ class TransformerBackbone(nn.Module):
         return self.encoder(self.dropout(h), mask=mask, is_causal=True)
 
     def forward(self, x):
+        """Features of each window: the encoder's output at the present row.
+
+        Parameters
+        ----------
+        x : Tensor of shape (batch, window, n_features)
+            Causal windows, oldest row first (the last row is the present).
+
+        Returns
+        -------
+        features : Tensor of shape (batch, out_features)
+            One feature vector per window.
+        """
         return self.forward_sequence(x)[:, -1]
 
 

@@ -52,7 +52,7 @@ class GaussianNoise(TransformerMixin, BaseEstimator):
 
     See Also
     --------
-    FGSM : Worst-case (gradient-sign) perturbation of the same kind of scale.
+    skprospective.evaluation.FGSM : Worst-case (gradient-sign) perturbation of the same kind of scale.
 
     Examples
     --------

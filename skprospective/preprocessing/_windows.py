@@ -83,6 +83,20 @@ def causal_windows(X, window, sequence=None):
 
     The deep estimators' windows; :class:`CausalWindows` is the same array flattened.
 
+    Parameters
+    ----------
+    X : array-like of shape (n_samples, n_features)
+        Time-ordered samples.
+    window : int
+        Samples per window.
+    sequence : array-like of shape (n_samples,), default=None
+        Per-sample trial id; windows never reach back across a change.
+
+    Returns
+    -------
+    windows : ndarray of shape (n_samples, window, n_features)
+        Window ``i`` holds samples ``i - window + 1 ... i``, oldest first.
+
     Examples
     --------
     >>> import numpy as np
@@ -171,7 +185,18 @@ class CausalWindows(TransformerMixin, BaseEstimator):
         return causal_windows(X, self.window, sequence).reshape(X.shape[0], -1)
 
     def get_feature_names_out(self, input_features=None):
-        """Names ``<feature>_lag<k>`` for each output column (lag 0 is the present)."""
+        """Names ``<feature>_lag<k>`` for each output column (lag 0 is the present).
+
+        Parameters
+        ----------
+        input_features : array-like of str, default=None
+            Input feature names; by default ``feature_names_in_`` or ``x0, x1, ...``.
+
+        Returns
+        -------
+        names : ndarray of str of shape (n_features_in_ * window,)
+            Output column names, oldest lag first.
+        """
         check_is_fitted(self)
         if input_features is None:
             input_features = getattr(

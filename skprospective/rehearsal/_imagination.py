@@ -42,7 +42,11 @@ def imagine_rollout(module, step, windows, task_index, *, future=None, paths=Non
     ----------
     module : MultiTaskNet
     step : callable
-        ``step(x, command, x_next, deviations, position) -> x̂_next`` on tensors:
+        ``step(x, command, x_next, deviations, position) -> x̂_next`` on tensors, or
+        ``-> (x̂_next, keep)`` with a boolean ``keep`` of shape ``(m,)``: an item whose
+        ``keep`` is False stops before this step (its rehearsed window is the one it had,
+        ``n_steps`` counts the steps it took, 0 meaning the recorded window ending at
+        ``k - 1`` with its target ``y_{k-1}``). The arguments are:
         the current sample ``(m, n_features)``, the command ``(m, n_outputs)``,
         the recorded next sample, the last ``memory`` deviations of the commands
         from the recorded targets ``(m, memory, n_outputs)`` (newest last, zero
@@ -85,6 +89,7 @@ def imagine_rollout(module, step, windows, task_index, *, future=None, paths=Non
     task = torch.full((m,), task_index, dtype=torch.long)
     current = windows[:, :-1]
     out = windows[:, 1:].clone()
+    active = np.ones(m, dtype=bool)
     n_out = None
     deviations = None
     for j in range(int(n_steps.max()) if m else 0):
@@ -98,8 +103,16 @@ def imagine_rollout(module, step, windows, task_index, *, future=None, paths=Non
         position = None if positions is None else torch.as_tensor(np.asarray(positions) + j)
         x_now = current[:, -1] if history == 1 else current[:, -history:]
         x_hat = step(x_now, command, x_next, deviations, position)
+        if isinstance(x_hat, tuple):
+            # The step may refuse some items (e.g. an ensemble that disagrees there):
+            # they stop here, with the window before this step and its target.
+            x_hat, keep = x_hat
+            stopped = np.asarray(active & ~keep.numpy().astype(bool))
+            out[stopped] = current[stopped]
+            n_steps[stopped] = j
+            active = active & keep.numpy().astype(bool)
         current = torch.cat([current[:, 1:], x_hat[:, None, :]], dim=1)
-        done = torch.as_tensor(n_steps == j + 1)
+        done = torch.as_tensor(active & (n_steps == j + 1))
         out[done] = current[done]
     targets = None
     if paths is not None:

@@ -189,7 +189,20 @@ class LearnedCoupling:
         self.tolerance = tolerance
 
     def predict(self, x, command):
-        """The model's next sample for ``x`` and ``command`` (float64 arrays)."""
+        """The model's next sample for ``x`` and ``command`` (float64 arrays).
+
+        Parameters
+        ----------
+        x : array-like of shape (n, n_features)
+            Current samples (raw units).
+        command : array-like of shape (n,) or (n, n_outputs)
+            Joint angles.
+
+        Returns
+        -------
+        x_next : ndarray of shape (n, n_features)
+            The model's next samples.
+        """
         x = np.asarray(x, dtype=np.float64)
         command = np.asarray(command, dtype=np.float64).reshape(len(x), -1)
         model = self.model
@@ -210,7 +223,23 @@ class LearnedCoupling:
     def next_sample(self, x, command, x_next, deviations, position=None):
         """``model(x, command)``; the recorded next sample and the deviations are unused.
 
-        Parameters and return value as for :meth:`KinematicCoupling.next_sample`.
+        Parameters
+        ----------
+        x : ndarray of shape (n, n_features)
+            Current samples (raw units).
+        command : ndarray of shape (n, n_outputs)
+            The commands just issued.
+        x_next : ndarray of shape (n, n_features)
+            Recorded next samples.
+        deviations : ndarray of shape (n, m, n_outputs)
+            Commands minus recorded angles, newest last.
+        position : array-like of shape (n,), default=None
+            Position of the next sample in its trial.
+
+        Returns
+        -------
+        x_next : ndarray of shape (n, n_features)
+            The next samples the device would read.
         """
         return self.predict(x, command)
 

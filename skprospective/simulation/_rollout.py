@@ -20,7 +20,7 @@ class ClosedLoopResult:
     Closed-loop and open-loop numbers are computed on the same segments and steps;
     open loop means every window is the recorded one.
 
-    Attributes
+    Parameters
     ----------
     r2, rmse : float
         Over every step of every rollout (:func:`skprospective.metrics.r2`, ``rmse``).
@@ -65,7 +65,13 @@ class ClosedLoopResult:
         return self.targets.shape[1]
 
     def summary(self):
-        """Headline numbers as a plain dict (for tables and JSON)."""
+        """Headline numbers as a plain dict (for tables and JSON).
+
+        Returns
+        -------
+        summary : dict
+            R², RMSE, divergence and sizes of the run.
+        """
         h = self.horizon
         return {
             "r2": self.r2,

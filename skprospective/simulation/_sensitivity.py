@@ -15,9 +15,10 @@ class DynamicsSensitivity:
     Errors and gains are in units of each feature's (and the angle's) standard
     deviation over the data the diagnostic was computed on. The angle typically
     drives a few channels only (the device's own sensors), so the decision uses
-    the most responsive feature, not the average over all of them.
+    the most responsive feature, not the average over all of them. Returned by
+    :func:`angle_sensitivity`; the parameters are kept as attributes of the same names.
 
-    Attributes
+    Parameters
     ----------
     error : float
         Mean squared one-step error with the recorded angle (all features).
@@ -37,7 +38,9 @@ class DynamicsSensitivity:
     ignores_angle : bool
         ``max_share < tolerance``.
     tolerance : float
+        The threshold of ``max_share`` below which the angle counts as ignored.
     n_samples : int
+        Number of transitions the diagnostic was computed on.
 
     Examples
     --------
@@ -55,7 +58,13 @@ class DynamicsSensitivity:
     n_samples: int
 
     def to_dict(self):
-        """The fields as a plain dict."""
+        """The fields as a plain dict.
+
+        Returns
+        -------
+        fields : dict
+            Field name to value (JSON-friendly).
+        """
         return asdict(self)
 
 

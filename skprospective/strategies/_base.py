@@ -10,25 +10,35 @@ from sklearn.base import BaseEstimator
 class TaskData:
     """One task's scaled training data, as the strategies see it.
 
-    Attributes
+    The estimator builds it; a strategy reads the fields of the same names.
+
+    Parameters
     ----------
     label : object
         The user's task label.
     index : int
         Position of the task in ``tasks_`` (and of its head).
     windows : Tensor of shape (n, window, n_features)
+        The task's scaled training windows.
     targets : Tensor of shape (n, n_outputs)
+        Their scaled targets.
     transitions : tuple of Tensors (x_k, y_k, x_next)
         Consecutive pairs inside one trial, for dynamics models.
     scaling : tuple of ndarrays (x_mean, x_scale, y_mean, y_scale), optional
         The estimator's standardisation (raw = scaled * scale + mean), for
         strategies that work with raw sensor values (a known coupling).
-    transition_windows : Tensor of shape (n_transitions, window, n_features), optional
-        The causal window ending at each ``x_k`` of ``transitions`` (for dynamics
-        models that see a history).
+    series : tuple of (Tensor, Tensor, ndarray), optional
+        The training part as time series: scaled samples ``(n, n_features)``, scaled
+        targets ``(n, n_outputs)`` and the run id of each sample (for multi-step
+        dynamics losses and couplings learned from the recording).
+    feature_names : tuple of str, optional
+        The estimator's input column names, when it saw them.
     buffer_extras : dict, optional
         Per-validation-step arrays the rehearsal buffer keeps beside each window
         (see :func:`skprospective.rehearsal.rehearsal_paths`).
+    transition_windows : Tensor of shape (n_transitions, window, n_features), optional
+        The causal window ending at each ``x_k`` of ``transitions`` (for dynamics
+        models that see a history).
     """
 
     label: object
@@ -39,6 +49,8 @@ class TaskData:
     scaling: tuple = None
     buffer_extras: dict = None
     transition_windows: torch.Tensor = None
+    series: tuple = None
+    feature_names: tuple = None
 
 
 class Strategy(BaseEstimator):
@@ -107,11 +119,32 @@ class Strategy(BaseEstimator):
         """The shared backbone; ``build()`` makes the estimator's configured one.
 
         Architectural strategies (progressive columns) wrap or replace it here.
+
+        Parameters
+        ----------
+        build : callable
+            ``build()`` returns a new backbone as the estimator's parameters describe it.
+
+        Returns
+        -------
+        backbone : torch.nn.Module
+            The backbone ``f_s`` of the network; by default ``build()``.
         """
         return build()
 
     def rehearsal_steps(self, quota):
-        """How many kept time steps a task needs for ``quota`` rehearsal samples."""
+        """How many kept time steps a task needs for ``quota`` rehearsal samples.
+
+        Parameters
+        ----------
+        quota : int
+            Rehearsal samples the task may have (its share of ``rehearsal_size``).
+
+        Returns
+        -------
+        steps : int
+            Kept time steps to ask the reservoir for; by default ``quota``.
+        """
         return quota
 
     def add_task(self, module, index):
@@ -120,36 +153,117 @@ class Strategy(BaseEstimator):
         Called whenever the estimator meets a new task label, also when a saved model is
         rebuilt before its weights are loaded, so architectural strategies (progressive
         columns) must create the task's parameters here rather than in :meth:`begin_task`.
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        index : int
+            The new task's position in ``tasks_`` (and of its head).
         """
 
     def begin_task(self, module, task, generator):
-        """Before training on ``task`` (a :class:`TaskData`)."""
+        """Before training on ``task`` (a :class:`TaskData`).
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        task : TaskData
+            The task about to be learned.
+        generator : torch.Generator
+            The estimator's random generator (seeded by ``random_state``).
+        """
 
     def penalty(self, module):
-        """Extra loss term for the current batch, or None."""
+        """Extra loss term for the current batch, or None.
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+
+        Returns
+        -------
+        penalty : Tensor or None
+            A scalar added to the batch loss; None adds nothing.
+        """
         return None
 
     def on_gradients(self, module):
-        """Adjust ``.grad`` of the parameters after backward (e.g. a projection)."""
+        """Adjust ``.grad`` of the parameters after backward (e.g. a projection).
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        """
 
     def on_step(self, module):
-        """After each optimiser step."""
+        """After each optimiser step.
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        """
 
     def on_epoch_end(self, module, epoch):
-        """After each training epoch of a run (``epoch`` counts from 1 in every run)."""
+        """After each training epoch of a run (``epoch`` counts from 1 in every run).
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        epoch : int
+            The epoch that just ended.
+        """
 
     def on_weights_restored(self, module, epoch):
         """Early stopping restored the weights of the end of ``epoch`` (the best one).
 
         Strategies that accumulate something along the optimiser's path (SI) undo what
         they gathered after that epoch, so it matches the parameters that are kept.
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        epoch : int
+            The epoch whose weights were restored.
         """
 
     def end_task(self, module, task, train, generator):
-        """After training on ``task``; ``train`` trains a module with the project's loop."""
+        """After training on ``task``; ``train`` trains a module with the project's loop.
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        task : TaskData
+            The task just learned.
+        train : callable
+            Trains another module (e.g. a dynamics model) with the estimator's skorch
+            loop and settings.
+        generator : torch.Generator
+            The estimator's random generator.
+        """
 
     def rehearsal(self, module, task_index, items, quota, generator):
         """Rehearsal samples of one task built from its kept steps.
+
+        Parameters
+        ----------
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        task_index : int
+            Position of the task in ``tasks_``.
+        items : skprospective.rehearsal.RehearsalItems
+            The task's kept time steps, lowest reservoir priority first.
+        quota : int
+            How many rehearsal samples the task may have.
+        generator : torch.Generator
+            The estimator's random generator.
 
         Returns
         -------
@@ -159,11 +273,26 @@ class Strategy(BaseEstimator):
         return _originals(items, quota)
 
     def state_dict(self):
-        """Tensors and plain values that restore the fitted state (for ``save_model``)."""
+        """Tensors and plain values that restore the fitted state (for ``save_model``).
+
+        Returns
+        -------
+        state : dict
+            Only tensors and plain Python values, so ``torch.load(weights_only=True)``
+            can read it back.
+        """
         return {}
 
     def load_state_dict(self, state, module):
-        """Inverse of :meth:`state_dict` (after :meth:`initialize`)."""
+        """Inverse of :meth:`state_dict` (after :meth:`initialize`).
+
+        Parameters
+        ----------
+        state : dict
+            What :meth:`state_dict` returned.
+        module : MultiTaskNet
+            The estimator's network (:class:`skprospective.nn.MultiTaskNet`).
+        """
 
 
 class FineTuning(Strategy):
@@ -184,6 +313,20 @@ def quadratic_penalty(module, importance, anchor):
     """Sum over parameters of ``importance * (theta - anchor) ** 2`` (EWC's and SI's form).
 
     Parameters without an importance entry (e.g. heads added later) do not count.
+
+    Parameters
+    ----------
+    module : torch.nn.Module
+        The network whose parameters are penalised.
+    importance : dict of str to Tensor
+        Per-parameter weights (EWC's Fisher, SI's Ω), by parameter name.
+    anchor : dict of str to Tensor
+        The parameters to stay close to, by name.
+
+    Returns
+    -------
+    penalty : Tensor or float
+        The sum (0.0 when no parameter has an importance).
     """
     total = 0.0
     for name, p in module.named_parameters():

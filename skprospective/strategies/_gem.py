@@ -155,7 +155,22 @@ class GEM(Strategy):
         self._current = None
 
     def reference_gradients(self, module, params, tasks):
-        """Rows ``g_k``: gradient of the MSE on each task's memory, flattened like ``params``."""
+        """Rows ``g_k``: gradient of the MSE on each task's memory, flattened like ``params``.
+
+        Parameters
+        ----------
+        module : skprospective.nn.MultiTaskNet
+            The network being trained.
+        params : list of torch.nn.Parameter
+            The parameters whose gradient is constrained, in a fixed order.
+        tasks : iterable of int
+            Indices of the stored tasks.
+
+        Returns
+        -------
+        G : Tensor of shape (len(tasks), n_parameters)
+            One flattened reference gradient per task (zeros for unused parameters).
+        """
         rows = []
         with torch.enable_grad():
             for k in tasks:

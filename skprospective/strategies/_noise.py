@@ -12,11 +12,13 @@ from ._base import Strategy, _originals
 class GaussianNoiseRehearsal(Strategy):
     """Rehearse originals and noisy copies of them, as many as prospective rehearsal.
 
-    A task's rehearsal quota is split like :class:`~skprospective.strategies.Prospective`
-    splits it: ``quota - round(quota * noisy_fraction)`` original windows and
-    ``round(quota * noisy_fraction)`` noisy copies of the same kept time steps (at most
-    as many as the task has kept steps), so the number of rehearsed samples is exactly
-    prospective rehearsal's and conventional replay's. A noisy copy is the original
+    A task's rehearsal is composed as :class:`~skprospective.strategies.Prospective`
+    composes it, so the number of rehearsed samples is exactly prospective rehearsal's:
+    with ``budget="extra"`` (the default, as prospective's) replay's whole quota of
+    original windows plus ``round(quota * noisy_fraction)`` noisy copies of the same
+    kept time steps (at most as many as the task has kept steps); with
+    ``budget="shared"`` (the paper's same-size control) ``quota - round(quota *
+    noisy_fraction)`` originals and the noisy copies, as many samples as replay. A noisy copy is the original
     window with white Gaussian noise added, by default to its newest sample only (the
     sample prospective rehearsal replaces with an imagined one), or to every sample
     (``where="window"``). The noise std of each feature is ``scale`` times that
@@ -36,6 +38,10 @@ class GaussianNoiseRehearsal(Strategy):
         Share of the quota taken by noisy copies (prospective's ``imagined_fraction``).
     where : {"newest", "window"}, default="newest"
         Which samples of a copied window get noise.
+    budget : {"shared", "extra"}, default="extra"
+        As :class:`~skprospective.strategies.Prospective`'s: noisy copies come on top of
+        replay's originals (the default), or share the quota with the originals (the
+        paper's same-size control).
 
     Examples
     --------
@@ -43,8 +49,9 @@ class GaussianNoiseRehearsal(Strategy):
     >>> from skprospective import TaskIncrementalRegressor
     >>> rng = np.random.default_rng(0)
     >>> X = rng.normal(size=(200, 2)); y = X[:, 0]
-    >>> est = TaskIncrementalRegressor(strategy=GaussianNoiseRehearsal(), rehearsal_size=20,
-    ...                                window=4, max_epochs=1, random_state=0)
+    >>> est = TaskIncrementalRegressor(strategy=GaussianNoiseRehearsal(budget="shared"),
+    ...                                rehearsal_size=20, window=4, max_epochs=1,
+    ...                                random_state=0)
     >>> est = est.partial_fit(X, y, task="a")
     >>> windows, targets = est.rehearsal_samples_["a"]
     >>> len(windows), bool((windows[:10, :-1] == windows[10:, :-1]).all())
@@ -57,16 +64,18 @@ class GaussianNoiseRehearsal(Strategy):
         "scale": [Interval(Real, 0, None, closed="left")],
         "noisy_fraction": [Interval(Real, 0, 1, closed="both")],
         "where": [StrOptions({"newest", "window"})],
+        "budget": [StrOptions({"shared", "extra"})],
     }
 
-    def __init__(self, scale=0.1, noisy_fraction=0.5, where="newest"):
+    def __init__(self, scale=0.1, noisy_fraction=0.5, where="newest", budget="extra"):
+        self.budget = budget
         self.scale = scale
         self.noisy_fraction = noisy_fraction
         self.where = where
 
     def _split(self, quota):
         n_noisy = round(quota * self.noisy_fraction)
-        return quota - n_noisy, n_noisy
+        return (quota if self.budget == "extra" else quota - n_noisy), n_noisy
 
     def rehearsal_steps(self, quota):
         return max(self._split(quota))
@@ -75,6 +84,22 @@ class GaussianNoiseRehearsal(Strategy):
         """Per-feature noise std, shape ``(n_features,)``, in scaled units.
 
         ``scale`` times the std of each feature over all stored windows of the task.
+        Override it to size the noise differently (e.g. like prospective's imagined
+        samples).
+
+        Parameters
+        ----------
+        module : skprospective.nn.MultiTaskNet
+            The estimator's network (unused here).
+        task_index : int
+            Position of the task in ``tasks_``.
+        items : skprospective.rehearsal.RehearsalItems
+            The task's kept time steps.
+
+        Returns
+        -------
+        std : ndarray of shape (n_features,)
+            Noise standard deviation of each feature, in scaled units.
         """
         windows = items.windows[:, 1:]
         return self.scale * windows.reshape(-1, windows.shape[-1]).std(axis=0)

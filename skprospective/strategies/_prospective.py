@@ -4,9 +4,9 @@ from numbers import Integral, Real
 
 import numpy as np
 import torch
-from sklearn.utils._param_validation import HasMethods, Interval
+from sklearn.utils._param_validation import HasMethods, Interval, StrOptions
 
-from ..nn import DynamicsModel
+from ..nn import DynamicsEnsemble, DynamicsModel, Rollout
 from ..rehearsal import imagine_rollout, matched_noise
 from ..simulation import DynamicsSensitivity, angle_sensitivity
 from ._base import Strategy, _originals
@@ -33,6 +33,7 @@ class Prospective(Strategy):
       :class:`skprospective.simulation.KinematicCoupling`) replaces the learned
       ``g``: "physics-informed" imagination. It works in raw units, on the
       estimator's input columns.
+
     Its control is :class:`MatchedNoise`: the same imagined windows, but what is
     rehearsed is the original window plus Gaussian noise of the same per-feature size.
 
@@ -66,6 +67,38 @@ class Prospective(Strategy):
         Past samples each ``g_t`` sees: 1 is the paper's ``g_t(x_k, y_k)``; ``h > 1``
         gives ``g_t(x_{k-h+1}, ..., x_k, y_k)`` (at most the estimator's ``window``),
         for sensors whose next reading depends on more than the present state.
+    budget : {"shared", "extra"}, default="extra"
+        How imagined windows count against a task's rehearsal quota. ``"extra"`` (the
+        default): the originals are exactly replay's (the whole quota) and the imagined
+        windows of ``imagined_fraction`` of them come on top, so prospective rehearsal
+        rehearses everything replay does, plus imagined futures. ``"shared"`` (the
+        paper's setting): originals and imagined windows share the quota, so prospective
+        rehearsal rehearses as many samples as replay, half of them imagined, and so half
+        as many distinct time steps. The measurements behind the default are in
+        ``benchmarks/accuracy/results.md``.
+    imagine_if : {"always", "responds"}, default="responds"
+        ``"responds"`` (the default) imagines only with a ``g_t`` (or coupling) that
+        responds to the commanded angle (its ``dynamics_sensitivity_`` does not report
+        ``ignores_angle``): a model that ignores the angle imagines samples that do not
+        follow the predictor's errors, so that task rehearses replay's originals
+        instead. ``"always"`` (the paper's setting) imagines with every task's ``g_t``.
+    n_dynamics : int, default=1
+        Dynamics models per task: with more than one, ``g_t`` is an ensemble
+        (:class:`skprospective.nn.DynamicsEnsemble`, members trained from different
+        initialisations on the same transitions) that imagines with the members' mean.
+    dynamics_rollout : int, default=1
+        Steps of ``g_t``'s training loss: 1 is the paper's one-step loss; ``R > 1`` unrolls
+        ``g_t`` on the recorded angles for R steps and penalises every predicted sample
+        (:class:`skprospective.nn.Rollout`), so that rollouts over the ``horizon`` it
+        is used at drift less. Needs ``dynamics_history=1``.
+    max_disagreement : float or None, default=None
+        With an ensemble, stop an imagined rollout at the step where the members' spread
+        (their sd, averaged over the standardised features) exceeds this: the imagined
+        state has left the data. None never stops.
+    coupling : coupling or None
+        (See above.) A coupling that has a ``fit(X, y, sequence)`` method and is not
+        fitted yet (e.g. :class:`skprospective.simulation.StructuredCoupling`) is fitted
+        on every task's recorded training part, one copy per task.
 
     Attributes
     ----------
@@ -73,6 +106,9 @@ class Prospective(Strategy):
         The fitted ``g_t`` of each task index (empty with a ``coupling``).
     dynamics_sensitivity_ : dict of label to DynamicsSensitivity
         How strongly each task's imagination responds to the angle.
+    responds_ : dict of int to bool
+        Per task index, whether its imagination responds to the angle (what
+        ``imagine_if="responds"`` decides by).
 
     Examples
     --------
@@ -92,6 +128,11 @@ class Prospective(Strategy):
     rehearsal_depends_on_model = True
 
     _parameter_constraints = {
+        "budget": [StrOptions({"shared", "extra"})],
+        "imagine_if": [StrOptions({"always", "responds"})],
+        "n_dynamics": [Interval(Integral, 1, None, closed="left")],
+        "dynamics_rollout": [Interval(Integral, 1, None, closed="left")],
+        "max_disagreement": [Interval(Real, 0, None, closed="neither"), None],
         "dynamics_hidden": [Interval(Integral, 1, None, closed="left")],
         "dynamics_epochs": [Interval(Integral, 1, None, closed="left")],
         "dynamics_lr": [Interval(Real, 0, None, closed="neither")],
@@ -102,7 +143,14 @@ class Prospective(Strategy):
     }
 
     def __init__(self, dynamics_hidden=64, dynamics_epochs=30, dynamics_lr=1e-3,
-                 imagined_fraction=0.5, horizon=1, coupling=None, dynamics_history=1):
+                 imagined_fraction=0.5, horizon=1, coupling=None, dynamics_history=1,
+                 n_dynamics=1, dynamics_rollout=1, max_disagreement=None, budget="extra",
+                 imagine_if="responds"):
+        self.budget = budget
+        self.imagine_if = imagine_if
+        self.n_dynamics = n_dynamics
+        self.dynamics_rollout = dynamics_rollout
+        self.max_disagreement = max_disagreement
         self.dynamics_hidden = dynamics_hidden
         self.dynamics_epochs = dynamics_epochs
         self.dynamics_lr = dynamics_lr
@@ -118,6 +166,8 @@ class Prospective(Strategy):
     def initialize(self):
         self.dynamics_ = {}
         self.dynamics_sensitivity_ = {}
+        self.responds_ = {}
+        self.couplings_ = {}
         self._scaling = None
         return self
 
@@ -128,14 +178,63 @@ class Prospective(Strategy):
 
     def _split(self, quota):
         n_imagined = round(quota * self.imagined_fraction)
-        return quota - n_imagined, n_imagined
+        return (quota if self.budget == "extra" else quota - n_imagined), n_imagined
 
     def rehearsal_steps(self, quota):
+        if self.imagine_if != "always":
+            return quota  # a task that does not imagine rehearses replay's originals
         return max(self._split(quota))
 
-    def _new_dynamics(self, n_features, n_outputs):
-        return DynamicsModel(n_features, n_outputs, hidden=self.dynamics_hidden,
-                             history=self.dynamics_history)
+    def _imagines(self, task_index):
+        """Whether the task's rehearsal includes imagined windows."""
+        if not self._can_imagine(task_index):
+            return False
+        if self.imagine_if == "always":
+            return True
+        return self.responds_.get(task_index, False)
+
+    def _new_dynamics(self, n_features, n_outputs, n_members=None):
+        n_members = self.n_dynamics if n_members is None else n_members
+        members = [DynamicsModel(n_features, n_outputs, hidden=self.dynamics_hidden,
+                                 history=self.dynamics_history) for _ in range(n_members)]
+        return members[0] if n_members == 1 else DynamicsEnsemble(members)
+
+    def _fit_dynamics(self, task, x_in, y_k, x_next, train):
+        """Train ``g_t`` (each ensemble member) with the one-step or the rollout loss."""
+        g = self._new_dynamics(x_in.shape[-1], y_k.shape[1])
+        members = g.members if isinstance(g, DynamicsEnsemble) else [g]
+        R = int(self.dynamics_rollout)
+        if R > 1:
+            if self.dynamics_history != 1:
+                raise ValueError("dynamics_rollout > 1 needs dynamics_history=1.")
+            inputs, target = rollout_sequences(task.series, R)
+        else:
+            inputs, target = {"x": x_in, "y": y_k}, x_next
+        for member in members:
+            train(Rollout(member) if R > 1 else member, inputs, target,
+                  optimizer="adam", lr=self.dynamics_lr, max_epochs=self.dynamics_epochs,
+                  batch_size=256,
+                  describe=f"while fitting the dynamics model of task {task.label!r}")
+        return g.eval()
+
+    def _coupling(self, task_index):
+        return self.couplings_.get(task_index, self.coupling)
+
+    def _fit_coupling(self, task):
+        """A copy of a fittable coupling fitted on the task's recorded training part."""
+        if not callable(getattr(self.coupling, "fit", None)) or _is_fitted(self.coupling):
+            return
+        import copy
+
+        import pandas as pd
+
+        xs, ys, segment = task.series
+        x_mean, x_scale, y_mean, y_scale = self._scaling
+        X = xs.numpy().astype(np.float64) * x_scale + x_mean
+        if task.feature_names is not None:
+            X = pd.DataFrame(X, columns=list(task.feature_names))
+        y = ys.numpy().astype(np.float64) * y_scale + y_mean
+        self.couplings_[task.index] = copy.deepcopy(self.coupling).fit(X, y, segment)
 
     def _dynamics_inputs(self, task):
         """x_k, or the last ``dynamics_history`` samples ending at x_k, of each transition."""
@@ -153,20 +252,17 @@ class Prospective(Strategy):
         if getattr(task, "scaling", None) is not None:
             self._scaling = tuple(np.asarray(s, dtype=np.float64) for s in task.scaling)
         if self.coupling is None:
-            g = self._new_dynamics(x_k.shape[1], y_k.shape[1])
-            train(
-                g, {"x": x_in, "y": y_k}, x_next,
-                optimizer="adam", lr=self.dynamics_lr, max_epochs=self.dynamics_epochs,
-                batch_size=256,
-                describe=f"while fitting the dynamics model of task {task.label!r}",
-            )
-            self.dynamics_[task.index] = g
+            self.dynamics_[task.index] = self._fit_dynamics(task, x_in, y_k, x_next, train)
+        else:
+            self._fit_coupling(task)
         if len(x_k) and self._can_imagine(task.index):
             if self.coupling is None:
                 x_k = x_in  # the learned g sees its history
             x_k, y_k, x_next = (a.numpy().astype(np.float64) for a in (x_k, y_k, x_next))
-            self.dynamics_sensitivity_[task.label] = angle_sensitivity(
-                self._one_step(task.index, y_k, x_next), x_k, y_k, x_next)
+            sensitivity = angle_sensitivity(self._one_step(task.index, y_k, x_next),
+                                            x_k, y_k, x_next)
+            self.dynamics_sensitivity_[task.label] = sensitivity
+            self.responds_[task.index] = not sensitivity.ignores_angle
 
     def _one_step(self, task_index, y_k, x_next):
         """``predict(x, y) -> x_next`` on scaled transitions, for the sensitivity diagnostic."""
@@ -179,14 +275,15 @@ class Prospective(Strategy):
                              torch.as_tensor(y, dtype=torch.float32)).numpy()
             return predict
         x_mean, x_scale, y_mean, y_scale = self._scaling
-        memory = int(getattr(self.coupling, "memory", 1))
+        coupling = self._coupling(task_index)
+        memory = int(getattr(coupling, "memory", 1))
 
         def predict_coupled(x, y):
             deviations = np.zeros((len(x), memory, y.shape[1]))
             if memory:
                 deviations[:, -1] = (y - y_k) * y_scale
-            out = self.coupling.next_sample(x * x_scale + x_mean, y * y_scale + y_mean,
-                                            x_next * x_scale + x_mean, deviations, None)
+            out = coupling.next_sample(x * x_scale + x_mean, y * y_scale + y_mean,
+                                       x_next * x_scale + x_mean, deviations, None)
             return (np.asarray(out, dtype=np.float64) - x_mean) / x_scale
         return predict_coupled
 
@@ -194,12 +291,17 @@ class Prospective(Strategy):
         """One imagination step on scaled tensors (see :func:`imagine_rollout`)."""
         if self.coupling is None:
             g = self.dynamics_[task_index]
+            if self.max_disagreement is not None and isinstance(g, DynamicsEnsemble):
+                limit = float(self.max_disagreement)
+                return lambda x, command, x_next, deviations, position: (
+                    g(x, command), g.disagreement(x, command) <= limit)
             return lambda x, command, x_next, deviations, position: g(x, command)
         x_mean, x_scale, y_mean, y_scale = self._scaling
+        coupling = self._coupling(task_index)
 
         def step(x, command, x_next, deviations, position):
             raw_next = x_next.numpy() * x_scale + x_mean
-            out = self.coupling.next_sample(
+            out = coupling.next_sample(
                 x.numpy() * x_scale + x_mean, command.numpy() * y_scale + y_mean, raw_next,
                 deviations.numpy() * y_scale, None if position is None else position.numpy(),
             )
@@ -215,6 +317,15 @@ class Prospective(Strategy):
 
     def imagine(self, module, task_index, items):
         """Imagined windows of ``items`` and their targets (the paper's, or ``horizon`` steps).
+
+        Parameters
+        ----------
+        module : skprospective.nn.MultiTaskNet
+            The current network ``f``, whose own predictions drive the imagination.
+        task_index : int
+            Position of the task in ``tasks_`` (selects its head and its ``g_t``).
+        items : skprospective.rehearsal.RehearsalItems
+            The task's kept time steps.
 
         Returns
         -------
@@ -236,7 +347,8 @@ class Prospective(Strategy):
         paths = torch.as_tensor(items.paths[:, :horizon + 1]) if has_paths else None
         n_steps = 1 + (np.minimum(items.n_future, horizon - 1) if horizon > 1
                        else np.zeros(len(items), dtype=np.int64))
-        memory = 1 if self.coupling is None else int(getattr(self.coupling, "memory", 1))
+        memory = (1 if self.coupling is None else
+                  int(getattr(self._coupling(task_index), "memory", 1)))
         imagined, targets, n_steps = imagine_rollout(
             module, self._step(task_index), windows, task_index, future=future, paths=paths,
             n_steps=n_steps, positions=items.positions, memory=memory,
@@ -244,13 +356,16 @@ class Prospective(Strategy):
         )
         if targets is None:
             targets = torch.as_tensor(items.targets)
-        recorded = windows[:, 1:] if future is None else torch.cat([windows[:, 1:], future], 1)
+        recorded = windows if future is None else torch.cat([windows, future], 1)
         w = windows.shape[1] - 1
-        index = (torch.as_tensor(n_steps - 1)[:, None] + torch.arange(w)[None, :])
+        index = (torch.as_tensor(n_steps)[:, None] + torch.arange(w)[None, :])
         originals = recorded[torch.arange(len(items))[:, None], index]
         return imagined, targets, originals, n_steps
 
     def rehearsal(self, module, task_index, items, quota, generator):
+        if not self._imagines(task_index):
+            return _originals(items, quota if self.imagine_if != "always"
+                              else self._split(quota)[0])
         n_original, n_imagined = self._split(quota)
         windows, targets = _originals(items, n_original)
         n_imagined = min(n_imagined, len(items))
@@ -271,21 +386,28 @@ class Prospective(Strategy):
             "labels": list(self.dynamics_sensitivity_),
             "values": [v.to_dict() for v in self.dynamics_sensitivity_.values()],
         }
+        state["responds"] = {str(i): bool(r) for i, r in self.responds_.items()}
         return state
 
     def load_state_dict(self, state, module):
         self.dynamics_ = {}
         self.dynamics_sensitivity_ = {}
+        self.responds_ = {int(i): bool(r) for i, r in state.get("responds", {}).items()}
         for i, weights in state.items():
+            if i == "responds":
+                continue
             if i == "sensitivity":
                 self.dynamics_sensitivity_ = {
                     label: DynamicsSensitivity(**values)
                     for label, values in zip(weights["labels"], weights["values"])
                 }
                 continue
-            n_features = weights["net.4.weight"].shape[0]
-            n_outputs = weights["net.0.weight"].shape[1] - self.dynamics_history * n_features
-            g = self._new_dynamics(n_features, n_outputs)
+            members = sorted({k.split(".")[1] for k in weights if k.startswith("members.")})
+            prefix = "members.0." if members else ""
+            n_features = weights[prefix + "net.4.weight"].shape[0]
+            n_outputs = (weights[prefix + "net.0.weight"].shape[1]
+                         - self.dynamics_history * n_features)
+            g = self._new_dynamics(n_features, n_outputs, n_members=max(len(members), 1))
             g.load_state_dict(weights)
             g.eval()
             self.dynamics_[int(i)] = g
@@ -329,3 +451,26 @@ dynamics_history
 
     def _rehearsed(self, originals, imagined, steps, generator):
         return matched_noise(originals, imagined, steps, generator)
+
+
+def _is_fitted(obj):
+    """scikit-learn's convention: a fitted object has attributes ending in ``_``."""
+    return any(name.endswith("_") and not name.startswith("__") for name in vars(obj))
+
+
+def rollout_sequences(series, steps):
+    """Training pairs of the rollout loss: ``(x_k, y_k ... y_{k+R-1}) -> x_{k+1} ... x_{k+R}``.
+
+    Only starts whose ``R`` following samples stay in the same run (trial).
+    """
+    xs, ys, segment = series
+    n = len(xs)
+    segment = np.asarray(segment)
+    start = np.arange(n - steps)
+    same = np.ones(len(start), dtype=bool)
+    for r in range(1, steps + 1):
+        same &= segment[start + r] == segment[start]
+    k = torch.as_tensor(start[same])
+    offsets = torch.arange(steps)
+    return ({"x": xs[k], "y": ys[k[:, None] + offsets[None, :]]},
+            xs[k[:, None] + offsets[None, :] + 1])

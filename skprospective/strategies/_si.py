@@ -15,7 +15,7 @@ class SI(Strategy):
     path integral ``ω_i``, with ``g`` the gradient of the *task* loss (the gradient of the
     penalty, ``2 c Ω (θ − θ*)``, is subtracted from ``.grad`` exactly, as in the authors'
     code, which uses the unregularised gradient) and ``Δθ`` the step the optimiser took
-    (:meth:`on_gradients` records ``g`` and ``θ`` before the step, :meth:`on_step`
+    (:meth:`~Strategy.on_gradients` records ``g`` and ``θ`` before the step, :meth:`~Strategy.on_step`
     reads ``θ`` after it). At the end of the task
 
     ``Ω_i <- Ω_i + max(ω_i, 0) / (Δ_i² + ξ)``,
@@ -23,7 +23,7 @@ class SI(Strategy):
     with ``Δ_i`` the parameter's total change over the task and ``ξ`` the damping; ``ω``
     is reset and the anchor ``θ*`` becomes the current parameters. When early stopping
     restores the best epoch's weights, ``ω`` goes back to its value at the end of that
-    epoch (:meth:`on_weights_restored`), so the path integral covers exactly the steps
+    epoch (:meth:`~Strategy.on_weights_restored`), so the path integral covers exactly the steps
     that led to the kept parameters. Negative path
     integrals (parameters whose steps increased the loss, through SGD noise or
     momentum) are clipped at 0 so that the penalty

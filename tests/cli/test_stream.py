@@ -9,7 +9,7 @@ import pytest
 
 from skprospective import save_model
 from skprospective.cli import main
-from skprospective.cli._stream import _resolve_task, read_samples, register
+from skprospective.cli._stream import read_samples, register, resolve_task
 from skprospective.deploy import CANReceiver
 
 
@@ -20,21 +20,35 @@ def model_file(knee_ankle_model, tmp_path_factory):
     return path
 
 
-def test_stream_command_end_to_end(model_file, series, channel, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def artifact_file(knee_ankle_model, tmp_path_factory):
+    from skprospective.deploy import export_model
+
+    path = tmp_path_factory.mktemp("artifact") / "knee_ankle.bin"  # the name says nothing
+    export_model(knee_ankle_model, path)
+    return path
+
+
+@pytest.mark.parametrize("which", ["model", "artifact"])
+def test_stream_command_end_to_end(model_file, artifact_file, series, channel, tmp_path,
+                                   capsys, which):
     X = series[0].copy()
     X[30:35] = np.nan
     data = tmp_path / "walk.csv"
     pd.DataFrame(X, columns=["imu_x", "imu_y", "imu_z"]).to_csv(data, index=False)
     log, summary = tmp_path / "run.blf", tmp_path / "summary.json"
-    argv = ["stream", "--model", str(model_file), "--data", str(data), "--task", "stairs",
+    path = model_file if which == "model" else artifact_file
+    argv = ["stream", "--model", str(path), "--data", str(data), "--task", "stairs",
             "--rate", "500", "--duration", "0.3", "--interface", "virtual",
             "--channel", channel, "--lower", "0,-5", "--upper", "60,15",
             "--max-rate", "300,200", "--initial", "30,0", "--on-timeout", "ramp",
-            "--log", str(log), "--json", str(summary), "--trace"]
+            "--log", str(log), "--json", str(summary)]
     with CANReceiver(channel=channel) as rx:
         assert main(argv) == 0
         frames = rx.receive_all(timeout=0.2)
-    out = capsys.readouterr().out
+    captured = capsys.readouterr()
+    out = captured.out
+    assert captured.err == ""
     assert "frames sent" in out and "latency" in out and "bus errors" in out
     report = json.loads(summary.read_text())
     assert report["ticks"] + report["skipped_ticks"] == 150  # 0.3 s at 500 Hz
@@ -69,7 +83,7 @@ def test_read_samples(tmp_path):
     with pytest.raises(ValueError, match=r"\(n_samples, 2\)"):
         read_samples(tmp_path / "x.npy", types.SimpleNamespace(n_features_in_=2))
     np.save(tmp_path / "obj.npy", np.array([{"a": 1}], dtype=object))
-    with pytest.raises(ValueError, match="pickle"):  # object arrays are refused
+    with pytest.raises(ValueError, match="refuses to unpickle"):  # object arrays are refused
         read_samples(tmp_path / "obj.npy")
     with pytest.raises(ValueError, match=".npy or .csv"):
         read_samples(tmp_path / "x.parquet")
@@ -77,10 +91,10 @@ def test_read_samples(tmp_path):
 
 def test_task_labels_from_the_command_line():
     est = types.SimpleNamespace(tasks_=[0, 1, "2"])
-    assert _resolve_task(est, "1") == 1
-    assert _resolve_task(est, "2") == "2"
-    assert _resolve_task(est, None) is None
-    assert _resolve_task(est, "run") == "run"  # left for StreamingPredictor to refuse
+    assert resolve_task(est, "1") == 1
+    assert resolve_task(est, "2") == "2"
+    assert resolve_task(est, None) is None
+    assert resolve_task(est, "run") == "run"  # left for StreamingPredictor to refuse
 
 
 def test_negative_limit_lists_need_equals():
@@ -89,3 +103,14 @@ def test_negative_limit_lists_need_equals():
     args = parser.parse_args(["stream", "--model", "m", "--data", "d.npy", "--lower=-5,-25",
                               "--upper", "-1", "--max-rate", "100,50"])
     assert args.lower == [-5.0, -25.0] and args.upper == -1.0 and args.max_rate == [100.0, 50.0]
+
+
+def test_trace_still_works_with_a_deprecation_warning(model_file, series, channel, tmp_path,
+                                                       capsys):
+    np.save(tmp_path / "x.npy", series[0][:60])
+    argv = ["stream", "--model", str(model_file), "--data", str(tmp_path / "x.npy"), "--task",
+            "walk", "--rate", "500", "--channel", channel, "--lower", "0,-5", "--upper",
+            "60,15", "--max-rate", "300,200", "--trace"]
+    assert main(argv) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("skprospective: warning: --trace is deprecated")

@@ -95,7 +95,7 @@ def test_bus_faults_are_counted_and_the_loop_keeps_going(
               9: can.CanOperationError}
     bus = flaky_bus(channel, faults)
     limiter = make_limiter()
-    predictor = StreamingPredictor(knee_ankle_model, task="walk", trace=True)
+    predictor = StreamingPredictor(knee_ankle_model, task="walk")
     with CANReceiver(channel=channel) as rx:
         with CANExporter(bus=bus, log_file=log) as tx:
             report = run_stream(predictor, limiter, tx, X, RATE)

@@ -8,10 +8,18 @@ from skprospective.deploy import StreamingPredictor
 TOL = {"rtol": 1e-5, "atol": 1e-4}
 
 
+def _predictor(model, task, trace):
+    if not trace:
+        return StreamingPredictor(model, task=task)
+    with pytest.deprecated_call(match="TorchScript"):  # trace=True still works, deprecated
+        return StreamingPredictor(model, task=task, trace=True)
+
+
 @pytest.mark.parametrize("trace", [False, True])
 def test_step_equals_predict_on_every_sample(knee_ankle_model, series, trace):
     X, _ = series
-    stream = StreamingPredictor(knee_ankle_model, task="walk", trace=trace)
+    stream = _predictor(knee_ankle_model, "walk", trace)
+    assert stream.runtime == ("torchscript" if trace else "eager")
     online = np.array([stream.step(x) for x in X])
     assert online.shape == (len(X), 2)
     np.testing.assert_allclose(online, knee_ankle_model.predict(X, task="walk"), **TOL)
@@ -28,7 +36,7 @@ def test_one_dimensional_target_gives_floats(ankle_model, series):
 def test_task_switch_between_steps_keeps_the_window(knee_ankle_model, series):
     X, _ = series
     switch = {0: "stairs", 90: "walk", 91: "stairs", 300: "walk"}
-    stream = StreamingPredictor(knee_ankle_model, task="walk", trace=True)
+    stream = StreamingPredictor(knee_ankle_model, task="walk")
     online, expected_task = [], []
     for i, x in enumerate(X):
         if i in switch:
@@ -77,23 +85,30 @@ JIT_DEPRECATED = pytest.mark.filterwarnings("ignore:`torch.jit.*deprecated:Depre
 
 
 @JIT_DEPRECATED
-def test_export_loads_back_with_torch_jit_load(knee_ankle_model, series, tmp_path):
+def test_torchscript_export_still_loads_but_is_deprecated(knee_ankle_model, series, tmp_path):
     X, _ = series
     stream = StreamingPredictor(knee_ankle_model, task="stairs")
-    path = stream.export(tmp_path / "stairs.pt")
+    with pytest.deprecated_call(match="export_model"):
+        path = stream.export(tmp_path / "stairs.pt")
     module = torch.jit.load(str(path))
     windows = torch.as_tensor(X[:16], dtype=torch.float32).unsqueeze(0)[:, -stream.window:]
     with torch.inference_mode():
         eager = knee_ankle_model.inference_module("stairs")(windows)
         np.testing.assert_allclose(module(windows), eager, rtol=1e-6, atol=1e-6)
 
-    loaded = StreamingPredictor.from_torchscript(path)
+    with pytest.deprecated_call(match="from_artifact"):
+        loaded = StreamingPredictor.from_torchscript(path)
     assert (loaded.window, loaded.n_features_in_, loaded.n_outputs_, loaded.task) == (
         stream.window, 3, 2, "stairs")
+    assert loaded.runtime == "torchscript"
     online = np.array([loaded.step(x) for x in X])
     np.testing.assert_allclose(online, knee_ankle_model.predict(X, task="stairs"), **TOL)
     with pytest.raises(ValueError, match="loaded for task 'stairs' only"):
         loaded.set_task("walk")
+    # A file already written also loads through from_artifact (content, not name).
+    with pytest.deprecated_call(match="TorchScript"):
+        again = StreamingPredictor.from_artifact(path)
+    assert again.step(X[0]) == pytest.approx(loaded.reset().step(X[0]))
 
 
 def test_invalid_inputs(knee_ankle_model):
@@ -110,6 +125,7 @@ def test_invalid_inputs(knee_ankle_model):
 
 
 @JIT_DEPRECATED
+@pytest.mark.filterwarnings("ignore:TorchScript in StreamingPredictor:DeprecationWarning")
 def test_from_torchscript_rejects_foreign_files(tmp_path):
     path = tmp_path / "plain.pt"
     torch.jit.save(torch.jit.script(torch.nn.Identity()), str(path))

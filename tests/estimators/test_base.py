@@ -17,6 +17,7 @@ from tests.helpers import (
     fast_strategy,
     incremental,
     learn,
+    make_gait,
     prospective,
     task_parts,
 )
@@ -243,3 +244,54 @@ def test_test_parameters_are_small_budgets(cls):
     assert set(default) == {"window", "max_epochs", "batch_size", "random_state", *extra}
     for params in (default, checks):
         assert cls(**params).get_params()["max_epochs"] == 2  # valid constructor arguments
+
+
+class _ThreadsDuringFit(Callback):
+    """Records torch's intra-op thread count at the start of every training run."""
+
+    def __init__(self, seen):
+        self.seen = seen
+
+    def on_train_begin(self, net, **kwargs):
+        self.seen.append(torch.get_num_threads())
+
+
+@pytest.mark.parametrize("n_threads, expected", [("auto", 1), (2, 2), (1, 1)])
+def test_thread_policy_holds_during_fit_and_is_undone_after(n_threads, expected):
+    X, y, task, sequence = make_gait()
+    seen = []
+    before = torch.get_num_threads()
+    torch.set_num_threads(3)
+    try:
+        est = incremental(n_threads=n_threads, callbacks=[_ThreadsDuringFit(seen)])
+        est.partial_fit(X[task == task[0]], y[task == task[0]])
+        assert seen and set(seen) == {expected}
+        assert torch.get_num_threads() == 3  # the caller's setting is back
+        est.predict(X[:10])
+        assert torch.get_num_threads() == 3
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_thread_policy_none_leaves_torch_alone():
+    X, y, task, sequence = make_gait()
+    seen = []
+    before = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        incremental(n_threads=None, callbacks=[_ThreadsDuringFit(seen)]).fit(X[:200], y[:200])
+        assert set(seen) == {2}
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_thread_policy_is_restored_after_a_failed_fit():
+    X, y, task, sequence = make_gait()
+    before = torch.get_num_threads()
+    torch.set_num_threads(3)
+    try:
+        with pytest.raises(ValueError):
+            incremental(window=10_000).fit(X[:200], y[:200])
+        assert torch.get_num_threads() == 3
+    finally:
+        torch.set_num_threads(before)

@@ -11,7 +11,7 @@ from skorch.dataset import Dataset
 from skprospective.estimators import TrainingDivergedError
 from skprospective.estimators._engine import TensorBatches
 from skprospective.strategies import EWC
-from tests.helpers import incremental, learn, task_parts
+from tests.helpers import incremental, learn, make_gait, task_parts
 
 
 def test_user_callbacks_are_called(gait):
@@ -86,3 +86,17 @@ def test_tensor_batches_cover_every_row_once(n, batch_size, shuffle, seed):
         assert torch.equal(xb["task"], xb["windows"][:, 0].long() % 3)
     if not shuffle:
         assert rows.tolist() == list(range(n))
+
+
+def test_min_steps_lengthens_short_tasks_and_early_stopping_waits_for_it():
+    X, y, task, sequence = make_gait()
+    rows = task == task[0]
+    short = incremental(max_epochs=2).partial_fit(X[rows], y[rows])
+    assert len(short.history_[0]) == 2
+    n_batches = int(np.ceil(int(round(rows.sum() * 0.8)) / 64))
+    long = incremental(max_epochs=2, min_steps=40 * n_batches, patience=1).partial_fit(
+        X[rows], y[rows])
+    # patience=1 would stop after one epoch without improvement; it may not before the
+    # minimum number of steps has been taken.
+    assert len(long.history_[0]) >= 40
+    assert incremental(min_steps=0).get_params()["min_steps"] == 0

@@ -75,3 +75,28 @@ def test_matched_noise_has_the_size_of_the_imagination_at_each_depth():
     noisy = matched_noise(originals, imagined, np.full(n, 2), np.random.default_rng(1))
     np.testing.assert_allclose(noisy[:, -1].std(0), [2.0, 0.5], rtol=0.05)
     np.testing.assert_allclose(noisy[:, -2].std(0), [0.1, 3.0], rtol=0.05)
+
+
+def test_a_step_can_stop_items_and_their_windows_and_targets_stay_consistent():
+    torch.manual_seed(0)
+    net = MultiTaskNet(TCNBackbone(2, 4, channels=4), n_outputs=1)
+    net.add_task()
+    m, horizon = 6, 4
+    windows = torch.randn(m, 5, 2)
+    future = torch.randn(m, horizon - 1, 2)
+    paths = torch.randn(m, horizon + 1, 1)
+    # Item i is refused at step i (items 4 and 5 never): it keeps the window of i steps.
+    def step(x, command, x_next, deviations, position, calls=[0]):  # noqa: B006
+        j = calls[0]
+        calls[0] += 1
+        keep = torch.as_tensor(np.arange(m) != j)
+        return x + 1.0, keep
+
+    out, targets, n_steps = imagine_rollout(net, step, windows, 0, future=future, paths=paths)
+    assert n_steps.tolist() == [0, 1, 2, 3, 4, 4]
+    np.testing.assert_array_equal(out[0], windows[0, :-1])  # stopped before any step
+    np.testing.assert_array_equal(targets[:, 0], paths[np.arange(m), n_steps, 0])
+    # An item that stopped after j steps holds j imagined samples at the end of its window.
+    for i, j in enumerate(n_steps):
+        recorded = windows[i, :-1]
+        assert torch.equal(out[i, : out.shape[1] - j], recorded[j:])

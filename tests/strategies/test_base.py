@@ -37,11 +37,15 @@ NON_DEFAULT = {
     "si": {"si_lambda": 3.0, "xi": 0.2},
     "gem": {"memory_strength": 0.1, "memory_batch_size": 7},
     "pnn": {"lateral": "features"},
-    "noise": {"scale": 0.25, "noisy_fraction": 0.3, "where": "window"},
+    "noise": {"scale": 0.25, "noisy_fraction": 0.3, "where": "window", "budget": "shared"},
     "prospective": {"dynamics_hidden": 8, "dynamics_epochs": 2, "dynamics_lr": 1e-2,
-                    "imagined_fraction": 0.3, "horizon": 2, "dynamics_history": 2},
+                    "imagined_fraction": 0.3, "horizon": 2, "dynamics_history": 2,
+                    "n_dynamics": 2, "dynamics_rollout": 3, "max_disagreement": 0.5,
+                    "budget": "shared", "imagine_if": "always"},
     "matched_noise": {"dynamics_hidden": 8, "dynamics_epochs": 2, "dynamics_lr": 1e-2,
-                      "imagined_fraction": 0.3, "horizon": 2, "dynamics_history": 2},
+                      "imagined_fraction": 0.3, "horizon": 2, "dynamics_history": 2,
+                      "n_dynamics": 2, "dynamics_rollout": 3, "max_disagreement": 0.5,
+                      "budget": "shared", "imagine_if": "always"},
 }
 NON_DEFAULT_OBJECT = {"prospective": {"coupling"}, "matched_noise": {"coupling"}}
 
@@ -53,13 +57,15 @@ INVALID = {
     "si": {"si_lambda": -1, "xi": 0.0},
     "gem": {"memory_strength": -1, "memory_batch_size": 0},
     "pnn": {"lateral": "diagonal"},
-    "noise": {"scale": -1, "noisy_fraction": 2, "where": "all"},
+    "noise": {"scale": -1, "noisy_fraction": 2, "where": "all", "budget": "more"},
     "prospective": {"dynamics_hidden": 0, "dynamics_epochs": 0, "dynamics_lr": 0.0,
                     "imagined_fraction": 1.5, "horizon": 0, "coupling": object(),
-                    "dynamics_history": 0},
+                    "dynamics_history": 0, "n_dynamics": 0, "dynamics_rollout": 0,
+                    "max_disagreement": 0.0, "budget": "more", "imagine_if": "never"},
     "matched_noise": {"dynamics_hidden": 0, "dynamics_epochs": 0, "dynamics_lr": 0.0,
                       "imagined_fraction": 1.5, "horizon": 0, "coupling": object(),
-                      "dynamics_history": 0},
+                      "dynamics_history": 0, "n_dynamics": 0, "dynamics_rollout": 0,
+                      "max_disagreement": 0.0, "budget": "more", "imagine_if": "never"},
 }
 
 #: What initialize() creates (the public fitted attributes).
@@ -68,8 +74,8 @@ FITTED = {
     "ewc": {"fisher_", "anchor_"},
     "si": {"omega_", "anchor_"},
     "gem": {"memory_", "n_projected_", "n_checked_"},
-    "prospective": {"dynamics_", "dynamics_sensitivity_"},
-    "matched_noise": {"dynamics_", "dynamics_sensitivity_"},
+    "prospective": {"dynamics_", "dynamics_sensitivity_", "responds_", "couplings_"},
+    "matched_noise": {"dynamics_", "dynamics_sensitivity_", "responds_", "couplings_"},
 }
 
 #: The declared needs of each strategy.

@@ -11,9 +11,11 @@ from sklearn.utils._param_validation import InvalidParameterError
 
 from skprospective import ProspectiveRehearsalRegressor, load_model, save_model
 from skprospective.datasets import load_opencap_activities, residual_limb
+from skprospective.nn import DynamicsEnsemble, DynamicsModel
 from skprospective.rehearsal import imagine_next_samples
-from skprospective.simulation import KinematicCoupling
+from skprospective.simulation import KinematicCoupling, StructuredCoupling
 from skprospective.strategies import MatchedNoise, Prospective, Replay
+from skprospective.strategies._prospective import rollout_sequences
 from tests.helpers import fast_strategy, incremental, learn, prospective
 
 WINDOW = ProspectiveRehearsalRegressor._get_test_params()["window"]
@@ -208,7 +210,8 @@ def test_regressor_parameters_are_validated_and_imagination_is_gone():
         ProspectiveRehearsalRegressor(horizon=0).fit(X, y)
     assert MatchedNoise(horizon=3).get_params() == {
         "dynamics_hidden": 64, "dynamics_epochs": 30, "dynamics_lr": 1e-3,
-        "imagined_fraction": 0.5, "horizon": 3, "coupling": None, "dynamics_history": 1}
+        "imagined_fraction": 0.5, "horizon": 3, "coupling": None, "dynamics_history": 1,
+        "n_dynamics": 1, "dynamics_rollout": 1, "max_disagreement": None}
     # Matched noise is switched on one way only: strategy=MatchedNoise(...).
     assert "imagination" not in Prospective().get_params()
     assert "imagination" not in ProspectiveRehearsalRegressor().get_params()
@@ -334,3 +337,49 @@ def test_history_model_survives_save_and_load(sines, tmp_path):
             torch.testing.assert_close(p, q)
     loaded.partial_fit(X[:300], sines[1][:300], task="c")
     assert loaded.tasks_[-1] == "c"
+
+
+def test_an_ensemble_stops_imagined_rollouts_where_it_disagrees():
+    X, y, sequence, task = coded_recording()
+    common = dict(horizon=6, n_dynamics=3, dynamics_epochs=2)
+    never = fit(X, y, sequence, task, **common)
+    always = fit(X, y, sequence, task, max_disagreement=1e-9, **common)
+    assert isinstance(never.strategy_.dynamics_[0], DynamicsEnsemble)
+    items = never.buffer_.items["a"]
+    _, _, _, steps = never.strategy_.imagine(never.module_, 0, items)
+    assert steps.max() > 1  # without a threshold the rollouts run their course
+    _, targets, originals, steps = always.strategy_.imagine(always.module_, 0,
+                                                            always.buffer_.items["a"])
+    # Members always disagree by more than 1e-9: every rollout stops before its first step,
+    # so what is rehearsed is the recorded window ending at k - 1 and its target.
+    assert steps.max() == 0
+    np.testing.assert_array_equal(originals, always.buffer_.items["a"].windows[:, :-1])
+    np.testing.assert_allclose(targets, always.buffer_.items["a"].paths[:, 0])
+
+
+def test_rollout_loss_trains_on_multi_step_sequences_inside_each_trial():
+    X, y, sequence, task = coded_recording()
+    est = fit(X, y, sequence, task, dynamics_rollout=5, dynamics_epochs=2)
+    assert isinstance(est.strategy_.dynamics_[0], DynamicsModel)
+    xs, ys, segment = torch.arange(12.0)[:, None], torch.zeros(12, 1), np.repeat([0, 1], 6)
+    inputs, target = rollout_sequences((xs, ys, segment), 3)
+    # Starts 0-2 and 6-8: every sequence stays in its trial.
+    assert inputs["x"][:, 0].tolist() == [0.0, 1.0, 2.0, 6.0, 7.0, 8.0]
+    assert target[:, :, 0].tolist()[0] == [1.0, 2.0, 3.0]
+    assert inputs["y"].shape == (6, 3, 1)
+    with pytest.raises(ValueError, match="dynamics_history=1"):
+        fit(X, y, sequence, task, dynamics_rollout=3, dynamics_history=2, dynamics_epochs=1)
+
+
+def test_a_fittable_coupling_is_fitted_per_task_on_the_recording():
+    X, y, sequence, task = coded_recording()
+    device = np.r_[y[0], y[:-1]]  # an encoder: the last commanded angle
+    X = np.c_[X, device]
+    coupling = StructuredCoupling([3], command_lags=1)
+    est = fit(X, y, sequence, task, coupling=coupling, horizon=3)
+    assert not hasattr(coupling, "gain_")  # the configured object stays unfitted
+    fitted = est.strategy_.couplings_
+    assert sorted(fitted) == [0, 1]
+    for c in fitted.values():
+        assert c.gain_[0, 0, 0] == pytest.approx(1.0, abs=0.01)
+    assert not est.strategy_.dynamics_sensitivity_["a"].ignores_angle

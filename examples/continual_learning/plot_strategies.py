@@ -7,13 +7,14 @@ strategies of :class:`~skprospective.TaskIncrementalRegressor`, and with a class
 scikit-learn pipeline that is simply refitted on everything seen so far. The protocol
 runner :func:`~skprospective.evaluation.task_incremental` evaluates every task after
 every stage; the heat maps show the stage x task R² matrix, the curves how the first
-task is remembered. The data is synthetic (``make_gait_tasks``), so the numbers only
-illustrate the API; ``benchmarks/strategies`` has the real-data comparison.
+task is remembered. The data is synthetic
+(:func:`~skprospective.datasets.make_gait_tasks`), so the numbers only illustrate the
+API; :doc:`/benchmarks` has the real-data comparison. The estimators train on one
+thread by default (``n_threads="auto"``), which is fastest for networks this small.
 """
 
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 from sklearn.linear_model import Ridge
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
@@ -24,12 +25,9 @@ from skprospective.evaluation import plot_stage_curves, plot_task_matrix, task_i
 from skprospective.preprocessing import CausalWindows
 from skprospective.strategies import EWC
 
-# Networks this small run fastest on one thread (and much faster on a busy CPU).
-torch.set_num_threads(1)
-
 # %%
 # Three tasks, each split in time: the first 70 % to learn, the rest to test.
-bunch = make_gait_tasks(n_tasks=3, n_samples=800, random_state=0)
+bunch = make_gait_tasks(n_tasks=3, n_samples=600, random_state=0)
 X, y = bunch.data.to_numpy(), np.asarray(bunch.target, dtype=float).ravel()
 task, sequence = np.asarray(bunch.task), np.asarray(bunch.sequence)
 tasks = {}
@@ -41,7 +39,7 @@ for label in bunch.task_names:
 # %%
 # The same network and budget for every strategy; a strategy is an object
 # with its own hyper-parameters (``EWC(ewc_lambda=10.0)``), or its short name.
-common = dict(window=16, max_epochs=10, random_state=0)
+common = dict(window=16, max_epochs=6, random_state=0)
 models = {
     "none": TaskIncrementalRegressor(strategy="none", **common),
     "ewc": TaskIncrementalRegressor(strategy=EWC(ewc_lambda=10.0), **common),
@@ -57,8 +55,11 @@ for name, result in results.items():
           f"mean FR {result.forgetting.mean():+.3f}  train {sum(result.fit_seconds):.1f} s")
 
 # %%
-# Stage x task R² matrices: rows are "after learning task i", faded cells are
-# tasks not learned yet.
+# Stage x task R² matrices (:func:`~skprospective.evaluation.plot_task_matrix`): row
+# ``i`` is "after learning task ``i``", column ``j`` the task scored; faded cells are
+# tasks not learned yet. Forgetting shows as the colour of a column fading downwards
+# from its diagonal cell: compare ``none`` (fine-tuning) with ``replay``. PNN's old
+# columns are frozen, so its rows never change below the diagonal.
 fig, axes = plt.subplots(2, 3, figsize=(14, 7))
 for ax, (name, result) in zip(axes.ravel(), results.items()):
     plot_task_matrix(result, ax=ax)
@@ -66,7 +67,9 @@ for ax, (name, result) in zip(axes.ravel(), results.items()):
 fig.tight_layout()
 
 # %%
-# Each task's R² over the stages after it was learned, for two strategies.
+# Forgetting curves (:func:`~skprospective.evaluation.plot_stage_curves`): each task's
+# held-out R² at every stage from the one that learned it. A falling line is a task
+# being forgotten; compare the first task's line under fine-tuning and under replay.
 fig, axes = plt.subplots(1, 2, figsize=(10, 3.5), sharey=True)
 for ax, name in zip(axes, ["none", "replay"]):
     plot_stage_curves(results[name], ax=ax)

@@ -1,0 +1,345 @@
+"""Accuracy at the defaults: every shared dataset, several seeds, against the per-task floor.
+
+For each standard scenario (``skprospective.evaluation.BENCHMARKS``: the bundled OpenCap
+activities; EPIC 5 and 10 speeds; CMU locomotion; Hamner running, one stream per subject)
+the tasks are learned in a fixed order and every task's held-out end (30 %) is scored after
+the last task. Models: the continual strategies none, replay, prospective, pnn, gem and
+ewc in ``TaskIncrementalRegressor`` with a *variant* of the estimator parameters (``old``:
+the defaults before the accuracy issue, ``new``: the code's current defaults, or an
+ablation), beside a Ridge and a random forest trained separately per task on the same
+causal windows and splits (``PerTaskRegressor``), and a joint multitask model (all tasks
+at once: the upper reference). Cells run through ``skprospective.evaluation.run_grid``
+(``--jobs``/``--scheduler``), one torch thread each.
+
+Every record goes to ``results.json`` beside this file (merged: a rerun replaces the cells it
+recomputes) and the tables to ``results.md``.
+
+Run: ``python benchmarks/accuracy/run.py --variants old,new --seeds 5 --jobs 2``
+(``--datasets``, ``--models``, ``--data-dir``; ``--report-only`` rewrites results.md).
+"""
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from contextlib import nullcontext
+from pathlib import Path
+
+import joblib
+import numpy as np
+import pandas as pd
+from scipy.stats import wilcoxon
+from sklearn.base import clone
+from sklearn.ensemble import RandomForestRegressor
+from sklearn.linear_model import Ridge
+from sklearn.pipeline import make_pipeline
+from sklearn.preprocessing import StandardScaler
+from tqdm.auto import tqdm
+
+from skprospective import TaskIncrementalRegressor
+from skprospective._provenance import code_revision
+from skprospective.estimators import PerTaskRegressor
+from skprospective.evaluation import BENCHMARKS, benchmark_streams, run_grid
+from skprospective.metrics import nrmse, r2, rmse
+from skprospective.strategies import STRATEGIES
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
+                                   HERE.parents[2] / "shared" / "datasets"))
+CONTINUAL = ("none", "replay", "prospective", "pnn", "gem", "ewc")
+CLASSIC = ("ridge", "forest")
+MODELS = (*CONTINUAL, *CLASSIC, "joint")
+
+#: The estimator defaults before the accuracy issue, spelled out so that they stay
+#: reproducible after the defaults change.
+OLD = {"window": 32, "max_epochs": 30, "patience": 10, "batch_size": 100,
+       "optimizer": "adam", "lr": 1e-3, "validation_fraction": 0.2,
+       "rehearsal_pool": "validation", "rehearsal_size": 3000, "min_steps": 0}
+OLD_STRATEGIES = {"prospective": {"imagined_fraction": 0.5, "horizon": 1, "budget": "shared",
+                                  "imagine_if": "always"}}
+
+#: name -> (estimator parameters, strategy name -> strategy parameters). "new" is the
+#: code's current defaults; the others are the ablations behind each default change.
+VARIANTS = {
+    "old": (OLD, OLD_STRATEGIES),
+    "new": ({}, {}),
+    "new+pool_validation": ({"rehearsal_pool": "validation"}, {}),
+    "new+prospective_shared": ({}, {"prospective": {"budget": "shared"}}),
+    "new+prospective_always": ({}, {"prospective": {"imagine_if": "always"}}),
+    "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
+    "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
+    "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
+    "old+patience30": ({**OLD, "patience": 30}, OLD_STRATEGIES),
+    "old+epochs60": ({**OLD, "max_epochs": 60}, OLD_STRATEGIES),
+    "old+min_steps1000": ({**OLD, "min_steps": 1000}, OLD_STRATEGIES),
+    "old+min_steps3000": ({**OLD, "min_steps": 3000}, OLD_STRATEGIES),
+    "old+pool_all+min_steps1000": ({**OLD, "rehearsal_pool": "all", "min_steps": 1000},
+                                   OLD_STRATEGIES),
+}
+
+
+#: Set by --max-epochs for a quick check of the script (recorded with the run).
+OVERRIDES = {}
+
+
+def continual_model(name, variant):
+    params, strategy_params = VARIANTS[variant]
+    strategy = STRATEGIES[name](**strategy_params.get(name, {}))
+    return TaskIncrementalRegressor(strategy=strategy, **{**params, **OVERRIDES})
+
+
+def window_of(variant):
+    params = VARIANTS[variant][0]
+    return params.get("window", TaskIncrementalRegressor().window)
+
+
+def classic_model(name, window):
+    base = (make_pipeline(StandardScaler(), Ridge(alpha=1.0)) if name == "ridge" else
+            RandomForestRegressor(n_estimators=100, max_features="sqrt", n_jobs=1))
+    return PerTaskRegressor(base, window=window)
+
+
+def _final_rows(frame):
+    """Scores after the last stage, one row per (cell, task)."""
+    last = frame.groupby(["estimator", "stream", "seed"])["stage"].transform("max")
+    final = frame[(frame["stage"] == last) & frame["status"].eq("ok")]
+    wide = final.pivot_table(index=["estimator", "stream", "seed", "task"], columns="metric",
+                             values="value").reset_index()
+    per_stage = frame.groupby(["estimator", "stream", "seed", "stage"])["fit_seconds"].first()
+    seconds = per_stage.groupby(["estimator", "stream", "seed"]).sum().rename(
+        "train_seconds").reset_index()
+    return wide.merge(seconds, on=["estimator", "stream", "seed"])
+
+
+def _joint_cell(estimator, stream, seed):
+    """Fit all tasks at once (multitask learning), score each task's test part."""
+    est = clone(estimator).set_params(random_state=seed)
+    X = np.concatenate([v[0] for v in stream.values()])
+    y = np.concatenate([v[1] for v in stream.values()])
+    task = np.concatenate([np.full(len(v[0]), k, dtype=object) for k, v in stream.items()])
+    seq = np.concatenate([v[4] for v in stream.values()])
+    start = time.perf_counter()
+    est.fit(X, y, task=task, sequence=seq)
+    seconds = time.perf_counter() - start
+    rows = []
+    for label, (_, _, X_te, y_te, _, s_te) in stream.items():
+        pred = est.predict(X_te, task=label, sequence=s_te)
+        rows.append({"task": label, "r2": r2(y_te, pred), "rmse": rmse(y_te, pred),
+                     "nrmse": nrmse(y_te, pred), "train_seconds": seconds, "seed": seed})
+    return rows
+
+
+def run(datasets, variants, models, seeds, data_dir, jobs, save):
+    """Every requested cell; ``save(records)`` after each (model, variant) so a long run
+    can be read (and resumed) while it goes."""
+    records = []
+    for dataset in datasets:
+        streams = benchmark_streams(dataset, data_dir)
+        grid = {}
+        for variant in variants:
+            for name in CONTINUAL:
+                if name in models:
+                    grid[(variant, name)] = continual_model(name, variant)
+        for window in sorted({window_of(v) for v in variants}):
+            for name in CLASSIC:
+                if name in models:
+                    grid[(f"classic-w{window}", name)] = classic_model(name, window)
+        print(f"{dataset}: {len(grid)} models x {len(streams)} stream(s) x {len(seeds)} seeds",
+              flush=True)
+        for (variant, model), estimator in grid.items():
+            frame = run_grid({model: estimator}, streams, seeds=seeds, n_jobs=jobs,
+                             progress=False)
+            for _, row in frame[frame["status"] == "failed"].iterrows():
+                print(f"  FAILED {variant} {model} {row['stream']} seed {row['seed']}: "
+                      f"{row['error']}", flush=True)
+            final = _final_rows(frame)
+            new = [{"dataset": dataset, "variant": variant, "model": model,
+                    "stream": row["stream"], "seed": int(row["seed"]), "task": row["task"],
+                    "r2": row["r2"], "rmse": row["rmse"], "nrmse": row["nrmse"],
+                    "train_seconds": row["train_seconds"]} for _, row in final.iterrows()]
+            records += new
+            save(new)
+            mean = np.mean([r["r2"] for r in new]) if new else float("nan")
+            print(f"  {variant} {model}: mean R² {mean:.3f} "
+                  f"({frame.attrs['cell_seconds'] and max(frame.attrs['cell_seconds'].values()):.0f} s "
+                  "slowest cell)", flush=True)
+        if "joint" in models:
+            cells = [(v, s, seed) for v in variants for s in streams for seed in seeds]
+            out = joblib.Parallel(n_jobs=jobs, return_as="generator")(
+                joblib.delayed(_joint_cell)(continual_model("replay", v), streams[s], seed)
+                for v, s, seed in cells)
+            new = []
+            for (variant, stream, _), rows in tqdm(zip(cells, out), total=len(cells),
+                                                   desc=f"{dataset} joint"):
+                for row in rows:
+                    new.append({"dataset": dataset, "variant": variant, "model": "joint",
+                                "stream": stream, **row})
+            records += new
+            save(new)
+    return records
+
+
+def merge(old, new):
+    def key(r):
+        return (r["dataset"], r["variant"], r["model"], r["stream"], r["seed"], r["task"])
+    merged = {key(r): r for r in old}
+    merged.update({key(r): r for r in new})
+    return list(merged.values())
+
+
+def summarise(records):
+    """Per dataset, variant and model: the numbers of the issue's targets."""
+    frame = pd.DataFrame(records)
+    rows = []
+    for (dataset, variant, model), part in frame.groupby(["dataset", "variant", "model"]):
+        tasks = list(BENCHMARKS[dataset].tasks)
+        # Mean over tasks (and subjects) per seed, then mean and sd over seeds.
+        per_seed = part.groupby("seed")["r2"].mean()
+        last = part[part["task"] == tasks[-1]].groupby("seed")["r2"].mean()
+        worst = part.groupby("task")["r2"].mean().min()
+        time_per_stream = part.groupby(["seed", "stream"])["train_seconds"].first()
+        rows.append({"dataset": dataset, "variant": variant, "model": model,
+                     "seeds": int(per_seed.size), "mean_r2": per_seed.mean(),
+                     "sd_r2": per_seed.std(ddof=1) if per_seed.size > 1 else np.nan,
+                     "last_r2": last.mean(),
+                     "sd_last_r2": last.std(ddof=1) if last.size > 1 else np.nan,
+                     "worst_task_r2": worst,
+                     "train_s_per_stream": time_per_stream.median()})
+    return pd.DataFrame(rows)
+
+
+def paired(records, dataset, variant, a="prospective", b="replay"):
+    """Wilcoxon of a - b on the per-seed (and per-subject) mean R²."""
+    frame = pd.DataFrame(records)
+    part = frame[(frame["dataset"] == dataset) & (frame["variant"] == variant)]
+    means = part.groupby(["model", "stream", "seed"])["r2"].mean()
+    if a not in means.index.get_level_values(0) or b not in means.index.get_level_values(0):
+        return None
+    da, db = means.loc[a], means.loc[b]
+    common = da.index.intersection(db.index)
+    diff = (da.loc[common] - db.loc[common]).to_numpy()
+    if len(diff) < 2 or np.all(diff == 0):
+        return {"n": int(len(diff)), "mean_diff": float(np.mean(diff)) if len(diff) else np.nan,
+                "p": np.nan}
+    return {"n": int(len(diff)), "mean_diff": float(diff.mean()),
+            "p": float(wilcoxon(diff).pvalue)}
+
+
+def render(results):
+    records = results["records"]
+    table = summarise(records)
+    lines = ["# Accuracy at the defaults: results", "",
+             "Generated by `python benchmarks/accuracy/run.py` (see its docstring). Runs "
+             "recorded: " + "; ".join(f"{r['variants']} on {r['datasets']} at code "
+                                     f"{r['revision']} ({r['date']}, {r['seeds']} seeds)"
+                                     for r in results["runs"]) + ".", "",
+             "Per-task R² on each task's held-out last 30 % after the last task; **mean** is "
+             "over tasks (and subjects), then mean ± sd over seeds; **last** is the last "
+             "task's R² (nothing to forget: training stability alone); **worst** the lowest "
+             "task mean; **gap** = mean − the per-task random forest's mean (target ≥ −0.01); "
+             "time = median training seconds per task stream (contended machine: compare "
+             "within a run only).", ""]
+    for dataset in BENCHMARKS:
+        part = table[table["dataset"] == dataset]
+        if part.empty:
+            continue
+        lines += [f"## {BENCHMARKS[dataset].title}", "",
+                  "| variant | model | seeds | mean R² | last-task R² | worst task | gap to "
+                  "forest | train s |", "|---|---|---|---|---|---|---|---|"]
+        forest = part[part["model"] == "forest"]
+        forest_mean = forest["mean_r2"].iloc[0] if len(forest) else np.nan
+        order = {m: i for i, m in enumerate(MODELS)}
+        part = part.assign(o=part["model"].map(order)).sort_values(["variant", "o"])
+        for _, r in part.iterrows():
+            lines.append(
+                f"| {r['variant']} | {r['model']} | {r['seeds']} | {r['mean_r2']:.3f} ± "
+                f"{r['sd_r2']:.3f} | {r['last_r2']:.3f} ± {r['sd_last_r2']:.3f} | "
+                f"{r['worst_task_r2']:.3f} | {r['mean_r2'] - forest_mean:+.3f} | "
+                f"{r['train_s_per_stream']:.0f} |")
+        tests = []
+        for variant in sorted(part["variant"].unique()):
+            if variant.startswith("classic"):
+                continue
+            result = paired(records, dataset, variant)
+            if result:
+                tests.append(f"{variant}: prospective − replay {result['mean_diff']:+.4f} "
+                             f"(n = {result['n']}, Wilcoxon p = {result['p']:.3g})")
+        if tests:
+            lines += ["", "Paired over seeds (and subjects): " + "; ".join(tests) + "."]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--datasets", default=",".join(BENCHMARKS),
+                        help="comma-separated scenarios (default: all available)")
+    parser.add_argument("--variants", default="new",
+                        help=f"comma-separated parameter variants, of {sorted(VARIANTS)}")
+    parser.add_argument("--models", default=",".join(MODELS),
+                        help=f"comma-separated models, of {list(MODELS)}")
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default 5)")
+    parser.add_argument("--jobs", type=int, default=None, help="parallel cells (default 1)")
+    parser.add_argument("--scheduler", default=None,
+                        help="address of a running Dask scheduler to run the cells on")
+    parser.add_argument("--data-dir", type=Path, default=DEFAULT_DATA,
+                        help="folder holding the shared datasets")
+    parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
+    parser.add_argument("--max-epochs", type=int, default=None,
+                        help="override every continual model's max_epochs (a quick check "
+                             "of the script, not a result)")
+    parser.add_argument("--report-only", action="store_true",
+                        help="rewrite results.md from results.json")
+    args = parser.parse_args(argv)
+    path = args.out / "results.json"
+    results = json.loads(path.read_text()) if path.exists() else {"runs": [], "records": []}
+    if args.max_epochs is not None:
+        OVERRIDES["max_epochs"] = args.max_epochs
+    if not args.report_only:
+        variants = args.variants.split(",")
+        unknown = [v for v in variants if v not in VARIANTS]
+        if unknown:
+            parser.error(f"unknown variant(s) {unknown}")
+        datasets = [d for d in args.datasets.split(",")
+                    if BENCHMARKS[d].folder is None or (args.data_dir / BENCHMARKS[d].folder).is_dir()]
+        start = time.perf_counter()
+        if args.scheduler:
+            from distributed import Client
+
+            client = Client(args.scheduler)
+            backend = joblib.parallel_backend("dask")
+        else:
+            client, backend = None, nullcontext()
+        args.out.mkdir(parents=True, exist_ok=True)
+        revision = code_revision()
+
+        def save(new):
+            for record in new:
+                record["revision"] = revision
+            results["records"] = merge(results["records"], new)
+            path.write_text(json.dumps(results, indent=1) + "\n")
+
+        with backend:
+            run(datasets, variants, args.models.split(","), list(range(args.seeds)),
+                args.data_dir, args.jobs, save)
+        if client is not None:
+            client.close()
+        results["runs"].append({
+            "revision": revision, "date": time.strftime("%Y-%m-%d %H:%M"),
+            "datasets": ",".join(datasets), "variants": ",".join(variants),
+            "models": args.models, "seeds": args.seeds, "jobs": args.jobs,
+            "overrides": dict(OVERRIDES),
+            "wall_seconds": time.perf_counter() - start,
+            "machine": f"{os.cpu_count()} cores, {platform.machine()}",
+        })
+        path.write_text(json.dumps(results, indent=1) + "\n")
+    text = render(results)
+    (args.out / "results.md").write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

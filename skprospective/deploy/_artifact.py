@@ -1,0 +1,464 @@
+"""Device artifacts: a fitted estimator's inference graph in one small file (ONNX or torch.export).
+
+An artifact holds only what inference needs: the backbone, the chosen task heads, the
+input and output scaling, and metadata (features, window, tasks, outputs, version, a
+content hash). Its one graph maps raw sensor windows ``(batch, window, n_features)``
+to raw joint angles of every task it holds, ``(batch, n_tasks, n_outputs)``; nothing
+of the training state (rehearsal buffer, strategy, history) is in it.
+"""
+
+import contextlib
+import copy
+import hashlib
+import json
+import logging
+import os
+import tempfile
+import warnings
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from ..nn import FeedForwardHead
+
+#: The ``format=`` choices of :func:`export_model`.
+FORMATS = ("onnx", "pt2")
+#: ``metadata["format"]`` of every artifact, and the layout version it follows.
+ARTIFACT_FORMAT = "skprospective-artifact"
+ARTIFACT_VERSION = 1
+#: Name of the metadata inside a ``.pt2`` archive (``torch.export.save`` extra file).
+META_FILE = "skprospective.json"
+#: Prefix of the metadata keys of an ONNX model (``ModelProto.metadata_props``).
+META_PREFIX = "skprospective."
+INPUT_NAME, OUTPUT_NAME = "windows", "angles"
+_SCALING = ("x_mean_", "x_scale_", "y_mean_", "y_scale_")
+
+
+class _AllTasks(nn.Module):
+    """Raw windows ``(batch, window, n_features)`` -> raw angles ``(batch, n_tasks, n_outputs)``.
+
+    One backbone pass serves every chosen task. The heads' two layers are stacked so
+    that all heads cost one matrix product each (not two small ones per head). With
+    progressive columns (PNN) the first ``max(task) + 1`` columns run once, a static
+    number, and task ``k``'s head reads column ``k``. Every task's output equals
+    ``estimator.inference_module(task)`` on the same windows up to float32 rounding.
+    """
+
+    def __init__(self, network, task_indices, scaling):
+        super().__init__()
+        network = copy.deepcopy(network).eval().requires_grad_(False)
+        self.backbone = network.backbone
+        self.task_aware = bool(network.task_aware_backbone)
+        heads = [0 if network.shared_head else int(i) for i in task_indices]
+        self.columns = [int(i) for i in task_indices]
+        if self.task_aware:
+            # One row per task: its own column's features through its own head.
+            used, self.rows = heads, None
+            self.n_columns = max(self.columns) + 1
+        else:
+            # One row per distinct head; tasks that share a head read the same row.
+            used = list(dict.fromkeys(heads))
+            self.rows = [used.index(h) for h in heads]
+            if self.rows == list(range(len(used))):
+                self.rows = None
+        modules = [network.heads[h] for h in used]
+        self.fused = all(isinstance(m, FeedForwardHead) for m in modules)
+        if self.fused:
+            first = [m.net[0] for m in modules]
+            second = [m.net[2] for m in modules]
+            self.hidden = first[0].out_features
+            if self.task_aware:  # (n_rows, hidden, features)
+                w1 = torch.stack([layer.weight for layer in first])
+            else:  # (features, n_rows * hidden): one product for every head
+                w1 = torch.cat([layer.weight for layer in first]).T
+            self.register_buffer("w1", w1.detach().contiguous().float())
+            self.register_buffer("b1", torch.stack([layer.bias for layer in first]).detach())
+            self.register_buffer("w2", torch.stack([layer.weight.T for layer in second])
+                                 .detach().contiguous())  # (n_rows, hidden, outputs)
+            self.register_buffer("b2", torch.stack([layer.bias for layer in second]).detach())
+        else:
+            self.heads = nn.ModuleList(modules)
+        for name, value in zip(("x_mean", "x_scale", "y_mean", "y_scale"), scaling):
+            self.register_buffer(name, torch.as_tensor(np.asarray(value), dtype=torch.float32))
+
+    def forward(self, windows):
+        x = (windows - self.x_mean) / self.x_scale
+        if self.task_aware:
+            columns = self.backbone.column_features(x, self.n_columns)
+            features = torch.stack([columns[c] for c in self.columns], dim=1)  # (B, T, F)
+            if self.fused:
+                h = torch.einsum("btf,thf->bth", features, self.w1)
+            else:
+                y = torch.stack([head(features[:, i]) for i, head in enumerate(self.heads)], 1)
+        else:
+            z = self.backbone(x)
+            if self.fused:
+                h = (z @ self.w1).reshape(z.shape[0], -1, self.hidden)  # (B, rows, H)
+            else:
+                y = torch.stack([head(z) for head in self.heads], dim=1)
+        if self.fused:
+            h = torch.relu(h + self.b1)
+            y = torch.matmul(h.transpose(0, 1), self.w2).transpose(0, 1) + self.b2
+        if self.rows is not None:
+            y = y[:, self.rows]
+        return y * self.y_scale + self.y_mean
+
+
+def export_model(estimator, path, *, tasks=None, format="onnx", sampling_rate=None,
+                 output_names=None, units=None):
+    """Write a fitted estimator's device artifact: the inference graph and its metadata.
+
+    The artifact holds only what inference needs: the backbone, the chosen task heads,
+    the input and output scaling baked around them, and metadata. Its graph takes raw
+    sensor windows, float32 ``windows`` of shape ``(batch, window, n_features)`` (oldest
+    row first), and returns raw joint angles, float32 ``angles`` of shape ``(batch,
+    n_tasks, n_outputs)``: ``angles[:, k]`` is ``estimator.inference_module(tasks[k])``
+    on the same windows (up to float32 rounding). No training data is in it: keep the
+    :func:`~skprospective.save_model` file to learn on.
+
+    Load it with :meth:`StreamingPredictor.from_artifact` (or ``skprospective stream
+    --model``); on a device an ONNX artifact needs only ``onnxruntime`` (the metadata is
+    in ``session.get_modelmeta().custom_metadata_map``, keys prefixed
+    ``skprospective.``, JSON values).
+
+    Parameters
+    ----------
+    estimator : TaskIncrementalRegressor or ProspectiveRehearsalRegressor
+        Fitted (any backbone, also progressive columns).
+    path : str or path-like
+        Where to write the file (written to a temporary file first, then renamed).
+    tasks : label or list of labels, default=None
+        The task heads to include, in this order (default: every task in ``tasks_``).
+    format : {"onnx", "pt2"}, default="onnx"
+        ``"onnx"``: ``torch.onnx.export(..., dynamo=True)`` (needs ``onnx`` and
+        ``onnxscript``: ``pip install 'skprospective[deploy]'``), run with
+        onnxruntime; loading it runs no code from the file. ``"pt2"``:
+        :func:`torch.export.export` and :func:`torch.export.save`, run with torch;
+        ``torch.export.load`` may unpickle, so load ``.pt2`` files only from sources
+        you trust.
+    sampling_rate : float, default=None
+        Sensor sampling rate in Hz the model was trained at, recorded in the metadata
+        (the estimator does not know it; ``None`` records "unknown").
+    output_names : list of str, default=None
+        Name of each output (e.g. ``["knee_angle_r"]``); ``None`` records "unknown".
+    units : str or list of str, default=None
+        Unit of each output (one string for all, e.g. ``"deg"``); ``None`` records
+        "unknown" (the units of the training targets).
+
+    Returns
+    -------
+    metadata : dict
+        What the artifact records: ``format``, ``format_version``,
+        ``skprospective_version``, ``estimator``, ``backbone``, ``window``,
+        ``n_features``, ``feature_names`` (``None`` for a model fitted on arrays),
+        ``sampling_rate_hz``, ``tasks``, ``shared_head``, ``n_outputs``,
+        ``output_names``, ``units``, ``y_1d``, ``input``, ``output`` and
+        ``content_sha256`` (SHA-256 of the graph's tensors and the other metadata:
+        equal for the ONNX and the ``.pt2`` artifact of the same model and tasks).
+
+    Examples
+    --------
+    >>> import numpy as np, os, tempfile
+    >>> from skprospective import TaskIncrementalRegressor
+    >>> from skprospective.deploy import StreamingPredictor, export_model
+    >>> X = np.random.default_rng(0).normal(size=(200, 3))
+    >>> est = TaskIncrementalRegressor(window=4, max_epochs=1, random_state=0).fit(X, X[:, 0])
+    >>> path = os.path.join(tempfile.mkdtemp(), "model.pt2")
+    >>> meta = export_model(est, path, format="pt2", units="deg")
+    >>> meta["window"], meta["tasks"], meta["output"]["shape"]
+    (4, [0], ['batch', 1, 1])
+    >>> stream = StreamingPredictor.from_artifact(path)
+    >>> online = np.array([stream.step(x) for x in X[:20]])
+    >>> bool(np.allclose(online, est.predict(X[:20]), atol=1e-4))
+    True
+    """
+    if format not in FORMATS:
+        raise ValueError(f"format must be one of {FORMATS}, got {format!r}.")
+    for name in ("module_", "tasks_", *_SCALING):
+        if not hasattr(estimator, name):
+            raise TypeError(f"export_model needs a fitted skprospective estimator; "
+                            f"{type(estimator).__name__} has no {name}.")
+    labels = _chosen_tasks(estimator, tasks)
+    indices = [list(estimator.tasks_).index(label) for label in labels]
+    module = _AllTasks(estimator.module_, indices,
+                       [getattr(estimator, name) for name in _SCALING]).eval()
+    meta = _metadata(estimator, labels, sampling_rate, output_names, units)
+    meta["content_sha256"] = _content_hash(module, meta)
+    window, n_features = int(estimator.window), int(estimator.n_features_in_)
+    example = torch.zeros(2, window, n_features)  # fresh (not a view): saved as-is by pt2
+    path = Path(path)
+    writer = _write_onnx if format == "onnx" else _write_pt2
+    # torch.export.save warns unless the name ends in .pt2; the rename gives the user's.
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp.{format}",
+                               dir=path.parent)
+    os.close(fd)
+    try:
+        writer(module, example, tmp, meta)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return meta
+
+
+def _chosen_tasks(estimator, tasks):
+    known = list(estimator.tasks_)
+    if tasks is None:
+        labels = known
+    elif isinstance(tasks, (str, bytes)) or np.ndim(tasks) == 0:
+        labels = [tasks]
+    else:
+        labels = list(tasks)
+    if not labels:
+        raise ValueError("tasks is empty: choose at least one task to export.")
+    unknown = [label for label in labels if label not in known]
+    if unknown:
+        raise ValueError(f"Unknown task(s) {unknown}; the estimator knows {known}.")
+    labels = [known[known.index(label)] for label in dict.fromkeys(_plain(t) for t in labels)]
+    for label in labels:
+        if not isinstance(_plain(label), (str, int, float, bool, type(None))):
+            raise ValueError(f"Task label {label!r} cannot be exported: an artifact records "
+                             "task labels as JSON strings or numbers.")
+    return labels
+
+
+def _plain(value):
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _metadata(estimator, labels, sampling_rate, output_names, units):
+    from .. import __version__
+
+    n_outputs = int(estimator.n_outputs_)
+    names = getattr(estimator, "feature_names_in_", None)
+    if output_names is not None:
+        output_names = [str(n) for n in output_names]
+        if len(output_names) != n_outputs:
+            raise ValueError(f"output_names has {len(output_names)} name(s); the estimator "
+                             f"has {n_outputs} output(s).")
+    if units is not None:
+        units = [str(units)] * n_outputs if isinstance(units, str) else [str(u) for u in units]
+        if len(units) != n_outputs:
+            raise ValueError(f"units has {len(units)} entries; the estimator has "
+                             f"{n_outputs} output(s).")
+    if sampling_rate is not None:
+        sampling_rate = float(sampling_rate)
+        if not np.isfinite(sampling_rate) or sampling_rate <= 0:
+            raise ValueError(f"sampling_rate must be a positive number of Hz, got "
+                             f"{sampling_rate}.")
+    window, n_features = int(estimator.window), int(estimator.n_features_in_)
+    strategy = getattr(estimator, "strategy_", None)
+    return {
+        "format": ARTIFACT_FORMAT,
+        "format_version": ARTIFACT_VERSION,
+        "skprospective_version": __version__,
+        "estimator": type(estimator).__name__,
+        "strategy": None if strategy is None else type(strategy).__name__,
+        "backbone": str(getattr(estimator, "backbone", "")),
+        "window": window,
+        "n_features": n_features,
+        "feature_names": None if names is None else [str(n) for n in names],
+        "sampling_rate_hz": sampling_rate,
+        "tasks": [_plain(t) for t in labels],
+        "shared_head": bool(estimator.module_.shared_head),
+        "n_outputs": n_outputs,
+        "output_names": output_names,
+        "units": units,
+        "y_1d": bool(getattr(estimator, "_y_1d", False)),
+        "input": {"name": INPUT_NAME, "dtype": "float32",
+                  "shape": ["batch", window, n_features],
+                  "meaning": "raw sensor samples (training units, feature_names order), "
+                             "oldest row first"},
+        "output": {"name": OUTPUT_NAME, "dtype": "float32",
+                   "shape": ["batch", len(labels), n_outputs],
+                   "meaning": "raw joint angles (training target units); axis 1 follows "
+                              "tasks"},
+    }
+
+
+def _content_hash(module, meta):
+    digest = hashlib.sha256()
+    digest.update(json.dumps({k: v for k, v in meta.items() if k != "content_sha256"},
+                             sort_keys=True).encode())
+    for name, tensor in sorted(module.state_dict().items()):
+        array = tensor.detach().cpu().contiguous().numpy()
+        digest.update(f"{name}:{array.dtype}:{list(array.shape)}".encode())
+        digest.update(array.tobytes())
+    return digest.hexdigest()
+
+
+@contextlib.contextmanager
+def _quiet_export():
+    # Known-harmless noise of torch 2.13 / onnxscript 0.7 exporting these modules; real
+    # problems still raise.
+    registration = logging.getLogger("torch.onnx._internal.exporter._registration")
+    level = registration.level
+    registration.setLevel(logging.ERROR)  # "torchvision is not installed ..."
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r".*isinstance\(treespec, LeafSpec\)", FutureWarning)
+        warnings.filterwarnings("ignore", r"The tensor attributes .*_flat_weights", UserWarning)
+        warnings.filterwarnings("ignore", r"_check_is_size will be removed", FutureWarning)
+        warnings.filterwarnings("ignore", r".*enable_nested_tensor is True", UserWarning)
+        try:
+            yield
+        finally:
+            registration.setLevel(level)
+
+
+def _dynamic_batch():
+    return {INPUT_NAME: {0: torch.export.Dim("batch")}}
+
+
+def _write_onnx(module, example, path, meta):
+    try:
+        import onnx
+        import onnxscript  # noqa: F401  (the dynamo exporter's translator)
+    except ImportError as error:
+        raise ImportError(f"format='onnx' needs onnx and onnxscript ({error.name} is missing):"
+                          " pip install 'skprospective[deploy]'") from None
+    with torch.no_grad(), _quiet_export():
+        program = torch.onnx.export(
+            module, (example,), None, dynamo=True, verbose=False, external_data=False,
+            input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
+            dynamic_shapes=_dynamic_batch(),
+        )
+    model = program.model_proto
+    # The exporter records stack traces (absolute paths) per node and every intermediate
+    # shape: nothing inference needs, and they triple the size.
+    for node in model.graph.node:
+        del node.metadata_props[:]
+        node.doc_string = ""
+    del model.graph.value_info[:]
+    del model.metadata_props[:]
+    for key, value in meta.items():
+        entry = model.metadata_props.add()
+        entry.key, entry.value = META_PREFIX + key, json.dumps(value)
+    model.doc_string = ("skprospective device artifact: raw sensor windows -> raw joint "
+                        "angles of every task it holds")
+    onnx.checker.check_model(model)
+    onnx.save(model, path)
+
+
+def _write_pt2(module, example, path, meta):
+    with torch.no_grad(), _quiet_export():
+        program = torch.export.export(module, (example,), dynamic_shapes=_dynamic_batch())
+    torch.export.save(program, path, extra_files={META_FILE: json.dumps(meta)})
+
+
+# ----------------------------------------------------------------------------- reading
+
+def file_kind(path):
+    """What a file is, from its content (never its name).
+
+    Returns
+    -------
+    kind : {"onnx", "pt2", "model", "torchscript", "unknown"}
+        ``"model"``: a ``torch.save`` archive (what :func:`~skprospective.save_model`
+        writes; :func:`~skprospective.load_model` checks the rest); ``"onnx"``: a
+        protocol-buffer file that starts like an ONNX model.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read.
+
+    Examples
+    --------
+    >>> import os, tempfile, torch
+    >>> folder = tempfile.mkdtemp()
+    >>> torch.save({"weights": torch.zeros(2)}, os.path.join(folder, "state.bin"))
+    >>> file_kind(os.path.join(folder, "state.bin"))
+    'model'
+    >>> with open(os.path.join(folder, "notes.txt"), "w") as f:
+    ...     _ = f.write("not a model")
+    >>> file_kind(os.path.join(folder, "notes.txt"))
+    'unknown'
+    """
+    path = Path(path)
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if head == b"PK\x03\x04":
+        try:
+            with zipfile.ZipFile(path) as archive:
+                names = archive.namelist()
+                formats = [n for n in names if n.endswith("/archive_format")]
+                if formats and archive.read(formats[0]).strip() == b"pt2":
+                    return "pt2"
+        except zipfile.BadZipFile:
+            return "unknown"
+        if any(n.endswith("/constants.pkl") or "/code/" in n for n in names):
+            return "torchscript"
+        if any(n.endswith("/data.pkl") for n in names):
+            return "model"
+        return "unknown"
+    if head[:1] == b"\x08":  # ModelProto field 1 (ir_version), varint
+        return "onnx"
+    return "unknown"
+
+
+def _check_metadata(meta, path):
+    if not isinstance(meta, dict) or meta.get("format") != ARTIFACT_FORMAT:
+        raise ValueError(f"{path} is not an skprospective artifact (no skprospective "
+                         "metadata); write one with skprospective.deploy.export_model.")
+    if int(meta.get("format_version", 0)) > ARTIFACT_VERSION:
+        raise ValueError(f"{path} was written by a newer skprospective (artifact format "
+                         f"{meta['format_version']}); upgrade skprospective to read it.")
+    return meta
+
+
+def onnx_session(path, threads=1):
+    """An onnxruntime session for a single sample stream, and the artifact's metadata.
+
+    One intra-op and one inter-op thread, sequential execution, every graph
+    optimisation: the lowest latency for batch-1 steps.
+    """
+    try:
+        import onnxruntime as ort
+    except ImportError:
+        raise ImportError("Running an ONNX artifact needs onnxruntime: pip install "
+                          "'skprospective[deploy]'") from None
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = int(threads)
+    options.inter_op_num_threads = 1
+    options.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    options.log_severity_level = 3  # errors only
+    try:
+        session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+    except Exception as error:  # onnxruntime raises its own classes (InvalidProtobuf, Fail)
+        raise ValueError(f"{path} is not a readable ONNX model: "
+                         f"{str(error).splitlines()[0] if str(error) else type(error).__name__}"
+                         ) from None
+    raw = session.get_modelmeta().custom_metadata_map
+    meta = {}
+    for key, value in raw.items():
+        if key.startswith(META_PREFIX):
+            try:
+                meta[key[len(META_PREFIX):]] = json.loads(value)
+            except ValueError:
+                meta[key[len(META_PREFIX):]] = value
+    return session, _check_metadata(meta, path)
+
+
+def export_program(path):
+    """The ``torch.export`` program of a ``.pt2`` artifact and its metadata."""
+    extra = {META_FILE: ""}
+    try:
+        with _quiet_export():
+            program = torch.export.load(str(path), extra_files=extra)
+    except Exception as error:
+        raise ValueError(f"{path} is not a readable torch.export archive: "
+                         f"{str(error).splitlines()[0] if str(error) else type(error).__name__}"
+                         ) from None
+    try:
+        meta = json.loads(extra[META_FILE]) if extra[META_FILE] else None
+    except ValueError:
+        meta = None
+    return program, _check_metadata(meta, path)

@@ -1,0 +1,204 @@
+"""Mode decisions over time: dwell, hold while uncertain, and a rate-limited head switch."""
+
+import math
+
+import numpy as np
+
+__all__ = ["ModeSwitcher", "decide_modes"]
+
+
+class ModeSwitcher:
+    """Turn the mode recogniser's per-window probabilities into mode switches.
+
+    A switch to another mode needs that mode to be the recogniser's most likely one, with a
+    probability of at least ``threshold``, on every sample for ``dwell`` seconds; while
+    the recogniser is uncertain the current mode is held. When the head changes, the
+    commanded angle does not jump to the new head's output: the difference between the
+    two heads at the switch is carried as an offset that shrinks by at most
+    ``max_rate / sample_rate`` per sample, so the switch itself never moves the command
+    faster than ``max_rate`` (the :class:`SafetyLimiter` still clamps whatever remains,
+    but the switch does not rely on it).
+
+    Parameters
+    ----------
+    labels : sequence
+        The task labels, in the order of the probability columns (an estimator's
+        ``tasks_``).
+    sample_rate : float
+        Samples per second of the stream.
+    threshold : float, default=0.8
+        Probability the new mode needs on every sample of the dwell time.
+    dwell : float, default=0.1
+        Seconds the new mode must stay above ``threshold`` before the switch; 0 switches
+        on the first confident sample.
+    max_rate : float or None, default=None
+        Largest change per second the switch may add to the command, in the angle's
+        units (e.g. the limiter's ``max_rate``); None switches the head at once.
+    initial : label or None, default=None
+        The mode before the first sample; None takes the first sample's most likely mode.
+
+    Attributes
+    ----------
+    mode : label or None
+        The active mode (None before the first sample when ``initial`` is None).
+    n_switches : int
+        Switches made since the last :meth:`reset`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> switcher = ModeSwitcher(["walk", "stairs"], sample_rate=100, dwell=0.03)
+    >>> proba = np.array([[0.9, 0.1]] * 2 + [[0.1, 0.9]] * 4)
+    >>> [switcher.update(p) for p in proba]
+    ['walk', 'walk', 'walk', 'walk', 'stairs', 'stairs']
+    """
+
+    def __init__(self, labels, sample_rate, *, threshold=0.8, dwell=0.1, max_rate=None,
+                 initial=None):
+        self.labels = list(labels)
+        if len(self.labels) < 1:
+            raise ValueError("labels must name at least one mode.")
+        if not sample_rate > 0:
+            raise ValueError(f"sample_rate must be positive, got {sample_rate}.")
+        if not 0 < threshold <= 1:
+            raise ValueError(f"threshold must be in (0, 1], got {threshold}.")
+        if not dwell >= 0:
+            raise ValueError(f"dwell must be >= 0 seconds, got {dwell}.")
+        if max_rate is not None and not max_rate > 0:
+            raise ValueError(f"max_rate must be positive or None, got {max_rate}.")
+        if initial is not None and initial not in self.labels:
+            raise ValueError(f"initial mode {initial!r} is not one of {self.labels}.")
+        self.sample_rate = float(sample_rate)
+        self.threshold = float(threshold)
+        self.dwell = float(dwell)
+        self.max_rate = max_rate
+        self.initial = initial
+        # The sample that completes the dwell time switches (at least that one sample).
+        self.dwell_samples = max(1, math.ceil(self.dwell * self.sample_rate - 1e-9))
+        self.reset()
+
+    def reset(self):
+        """Forget the stream: back to ``initial``, no candidate, no offset.
+
+        Returns
+        -------
+        self : ModeSwitcher
+        """
+        self.mode = self.initial
+        self.n_switches = 0
+        self._candidate = None
+        self._count = 0
+        self._offset = None
+        self._switched = False
+        return self
+
+    def update(self, proba):
+        """Take one sample's task probabilities; return the mode to use for it.
+
+        Parameters
+        ----------
+        proba : array-like of shape (n_modes,)
+            The recogniser's probabilities, in the order of ``labels``.
+
+        Returns
+        -------
+        mode : label
+            The active mode after this sample.
+        """
+        self._switched = False
+        proba = np.asarray(proba, dtype=float).ravel()
+        if proba.shape != (len(self.labels),):
+            raise ValueError(f"Expected {len(self.labels)} probabilities, got shape "
+                             f"{proba.shape}.")
+        if not np.all(np.isfinite(proba)):
+            self._candidate, self._count = None, 0  # no evidence: hold the mode
+            return self.mode
+        best = int(np.argmax(proba))
+        label = self.labels[best]
+        if self.mode is None:
+            self.mode = label
+            return self.mode
+        if label == self.mode or proba[best] < self.threshold:
+            self._candidate, self._count = None, 0
+            return self.mode
+        self._count = self._count + 1 if label == self._candidate else 1
+        self._candidate = label
+        if self._count >= self.dwell_samples:
+            self.mode = label
+            self._candidate, self._count = None, 0
+            self.n_switches += 1
+            self._switched = True
+        return self.mode
+
+    def step(self, proba, head_outputs):
+        """Update the mode and return the command: the active head, the switch smoothed.
+
+        Parameters
+        ----------
+        proba : array-like of shape (n_modes,)
+            The recogniser's probabilities for this sample.
+        head_outputs : array-like of shape (n_modes,) or (n_modes, n_outputs)
+            Every head's prediction for this sample, in the order of ``labels``.
+
+        Returns
+        -------
+        mode : label
+            The active mode.
+        command : ndarray of shape (n_outputs,)
+            The active head's output plus what is left of the switch offset.
+        """
+        outputs = np.asarray(head_outputs, dtype=float)
+        outputs = outputs.reshape(len(self.labels), -1)
+        before = self.mode
+        mode = self.update(proba)
+        current = outputs[self.labels.index(mode)]
+        if self._offset is None:
+            self._offset = np.zeros_like(current)
+        if self._switched and before is not None and self.max_rate is not None:
+            # Start from where the command was: the old head plus the old offset.
+            self._offset = outputs[self.labels.index(before)] + self._offset - current
+        elif self._switched:
+            self._offset = np.zeros_like(current)
+        if self.max_rate is not None and np.any(self._offset):
+            step = self.max_rate / self.sample_rate
+            self._offset = np.sign(self._offset) * np.maximum(np.abs(self._offset) - step, 0)
+        return mode, current + self._offset
+
+
+def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initial=None):
+    """The batch equivalent of :class:`ModeSwitcher`: the active mode of every sample.
+
+    Parameters
+    ----------
+    proba : array-like of shape (n_samples, n_modes)
+        The recogniser's probabilities (e.g. ``predict_task_proba``), in time order.
+    labels : sequence
+        The task labels of the columns.
+    sample_rate : float
+        Samples per second.
+    threshold : float, default=0.8
+        See :class:`ModeSwitcher`.
+    dwell : float, default=0.1
+        Seconds; see :class:`ModeSwitcher`.
+    initial : label or None, default=None
+        See :class:`ModeSwitcher`.
+
+    Returns
+    -------
+    modes : ndarray of shape (n_samples,), dtype object
+        The mode in force at each sample.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> proba = np.array([[0.9, 0.1], [0.2, 0.8], [0.9, 0.1], [0.1, 0.9], [0.1, 0.9]])
+    >>> decide_modes(proba, ["walk", "stairs"], sample_rate=100, dwell=0.02).tolist()
+    ['walk', 'walk', 'walk', 'walk', 'stairs']
+    """
+    switcher = ModeSwitcher(labels, sample_rate, threshold=threshold, dwell=dwell,
+                            initial=initial)
+    proba = np.asarray(proba, dtype=float)
+    if proba.ndim != 2 or proba.shape[1] != len(switcher.labels):
+        raise ValueError(f"proba must have shape (n_samples, {len(switcher.labels)}), got "
+                         f"{proba.shape}.")
+    return np.array([switcher.update(row) for row in proba], dtype=object)

@@ -1,0 +1,222 @@
+"""The closed-loop study: which rehearsal keeps a device's own feedback loop stable?
+
+Task-incremental learning on the bundled OpenCap activities (right ankle of a transtibial
+prosthesis; walking, sit-to-stand, squat, drop jump; the last trial of each task held out)
+with the device-side sensors of :func:`~skprospective.datasets.residual_limb`, in two
+sensing scenarios (``"full"``: the residual body plus the prosthetic foot IMU; ``"onboard"``:
+only what the prosthesis carries). Every model is evaluated open loop (recorded windows)
+and closed loop: 40-step rollouts in which each prediction is fed through the plant into
+the next input, on the nominal plant (:class:`KinematicCoupling`, the one the recording came
+from) and on a mismatched one (:class:`MismatchedPlant`: gain, mounting offset, noise,
+actuation delay and lag the imagination never saw).
+"""
+
+import time
+import warnings
+
+import numpy as np
+import pandas as pd
+from joblib import Parallel, delayed
+
+from ._couplings import KinematicCoupling
+from ._learned import StructuredCoupling
+from ._plant import MismatchedPlant
+from ._rollout import closed_loop
+
+__all__ = ["DEFAULT_MISMATCH", "closed_loop_models", "closed_loop_study"]
+
+#: The mismatched evaluation plant (see :class:`MismatchedPlant`): 10 % transmission
+#: error, a 2 degree mounting offset, 0.5 (deg, deg/s) sensor noise, one extra sample of
+#: actuation delay and a 30 ms actuator lag.
+DEFAULT_MISMATCH = {"gain": 0.9, "offset": 2.0, "noise": 0.5, "delay": 1, "lag": 0.03}
+
+#: Rollout length, segments per held-out trial, rate of the study.
+HORIZON, N_SEGMENTS, RATE = 40, 20, 50
+
+
+def load_scenario(sensing, rate=RATE):
+    """Device-sensor data of one scenario, and the held-out mask (last trial of each task)."""
+    from ..datasets import load_opencap_activities, residual_limb
+
+    bunch = residual_limb(load_opencap_activities(tasks="coarse"), target="ankle_angle_r",
+                          level="transtibial", sensors=sensing, device_sensors=True,
+                          resample_to=rate)
+    test = np.zeros(len(bunch.data), dtype=bool)
+    for task in bunch.task_names:
+        trials = list(dict.fromkeys(bunch.sequence[bunch.task == task]))
+        test |= bunch.sequence == trials[-1]
+    return bunch, test
+
+
+def device_channels(bunch):
+    """The input columns that follow the command (encoder, device segment IMU)."""
+    device = bunch.device
+    moved = (np.abs(device.gain).sum(1) > 0) | (np.abs(device.velocity_gain).sum(1) > 0)
+    return [name for name, m in zip(device.feature_names, moved) if m]
+
+
+def closed_loop_models(horizons=(1, 10), couplings=("kinematic", "g", "structured")):
+    """The study's models: name -> (strategy name, strategy parameters).
+
+    ``"kinematic"`` imagines through the plant's own kinematics, ``"g"`` with the paper's
+    learned dynamics model, ``"structured"`` with a :class:`StructuredCoupling` learned from
+    the first task's recordings; each beside its matched-noise control.
+
+    Parameters
+    ----------
+    horizons : tuple of int, default=(1, 10)
+        Imagination horizons.
+    couplings : tuple of str, default=("kinematic", "g", "structured")
+        How the imagination is driven.
+
+    Returns
+    -------
+    models : dict
+        ``"none"``, ``"replay"`` and, per coupling and horizon, ``"prospective <coupling>
+        H<h>"`` and ``"matched noise <coupling> H<h>"``.
+    """
+    models = {"none": ("none", {}), "replay": ("replay", {})}
+    for coupling in couplings:
+        for h in horizons:
+            params = {"horizon": h} if h > 1 else {}
+            if coupling != "g":
+                params["coupling"] = coupling
+            models[f"prospective {coupling} H{h}"] = ("prospective", params)
+            models[f"matched noise {coupling} H{h}"] = ("matched_noise", dict(params))
+    return models
+
+
+def command_limits(y_train):
+    """The joint's range of motion: the training range widened by 10 % on each side."""
+    low, high = float(np.min(y_train)), float(np.max(y_train))
+    margin = 0.1 * (high - low)
+    return low - margin, high + margin
+
+
+def _job(sensing, seed, models, estimator_params, mismatch, rate, horizon, n_segments):
+    from ..estimators import TaskIncrementalRegressor
+    from ..strategies import STRATEGIES
+
+    bunch, test = load_scenario(sensing, rate)
+    X, y = bunch.data.to_numpy(), bunch.target.to_numpy()
+    task, sequence = np.asarray(bunch.task), np.asarray(bunch.sequence)
+    nominal = KinematicCoupling(bunch)
+    plants = {"nominal": nominal,
+              "mismatched": MismatchedPlant(bunch, random_state=seed, **mismatch)}
+    first = (task == bunch.task_names[0]) & ~test
+    structured = StructuredCoupling(device_channels(bunch)).fit(
+        bunch.data[first], y[first], sequence[first])
+    couplings = {"kinematic": nominal, "structured": structured}
+    limits = command_limits(y[~test])
+    rows, curves = [], []
+    for name, (strategy, params) in models.items():
+        params = {k: couplings[v] if k == "coupling" else v for k, v in params.items()}
+        est = TaskIncrementalRegressor(strategy=STRATEGIES[strategy](**params),
+                                       random_state=seed, **estimator_params)
+        start = time.perf_counter()
+        for label in bunch.task_names:
+            fit_rows = (task == label) & ~test
+            est.partial_fit(X[fit_rows], y[fit_rows], task=label, sequence=sequence[fit_rows])
+        seconds = time.perf_counter() - start
+        for plant_name, plant in plants.items():
+            for i, label in enumerate(bunch.task_names):
+                eval_rows = test & (task == label)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", UserWarning)  # feature-name notes
+                    result = closed_loop(est, X[eval_rows], y[eval_rows], plant, task=label,
+                                         sequence=sequence[eval_rows], horizon=horizon,
+                                         n_segments=n_segments, random_state=1000 * seed + i,
+                                         command_limits=limits)
+                s = result.summary()
+                rows.append({"sensing": sensing, "plant": plant_name, "model": name,
+                             "seed": seed, "task": label, "open_r2": s["open_loop_r2"],
+                             "closed_r2": s["r2"], "open_rmse": s["open_loop_rmse"],
+                             "closed_rmse": s["rmse"],
+                             "divergence_steps": s["divergence_steps"],
+                             "train_seconds": seconds})
+                curves.append({"sensing": sensing, "plant": plant_name, "model": name,
+                               "seed": seed, "task": label,
+                               "closed": result.error_by_step.tolist(),
+                               "open": result.open_loop_error_by_step.tolist()})
+    return rows, curves
+
+
+def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=None,
+                      estimator_params=None, max_epochs=None, mismatch=None, rate=RATE,
+                      horizon=HORIZON, n_segments=N_SEGMENTS, n_jobs=None, progress=True):
+    """Train every model per sensing scenario and seed; score it open and closed loop.
+
+    Parameters
+    ----------
+    seeds : iterable of int, default=range(10)
+        One training of every model per seed and scenario.
+    sensing : tuple of {"onboard", "full"}, default=("onboard", "full")
+        Sensor scenarios of :func:`~skprospective.datasets.residual_limb`.
+    models : dict, default=None
+        Name -> (strategy name, strategy parameters), as :func:`closed_loop_models`
+        returns (its default). ``"coupling": "kinematic"`` or ``"structured"`` stand for
+        the scenario's couplings.
+    estimator_params : dict, default=None
+        Parameters of every :class:`~skprospective.TaskIncrementalRegressor` (default: its
+        defaults).
+    max_epochs : int, default=None
+        Shortcut for ``estimator_params["max_epochs"]`` (a reduced budget).
+    mismatch : dict, default=None
+        Parameters of the mismatched plant (default :data:`DEFAULT_MISMATCH`).
+    rate : float, default=50
+        Sampling rate the recordings are resampled to (Hz).
+    horizon, n_segments : int, default=40, 20
+        Rollout length (steps) and rollouts per held-out trial.
+    n_jobs : int, default=None
+        Parallel (scenario, seed) jobs on the active joblib backend.
+    progress : bool, default=True
+        A tqdm bar over the jobs.
+
+    Returns
+    -------
+    frame : pandas.DataFrame
+        One row per (sensing, plant, model, seed, task) with ``open_r2``, ``closed_r2``,
+        ``open_rmse``, ``closed_rmse`` (deg), ``divergence_steps`` (first step with an
+        error above half the target's sd; ``horizon`` when never) and ``train_seconds``
+        (of the model, on that seed and scenario). ``frame.attrs["curves"]`` holds the
+        RMSE by rollout step of every row; ``frame.attrs["setup"]`` the configuration.
+
+    Examples
+    --------
+    >>> from skprospective.simulation import closed_loop_models, closed_loop_study
+    >>> models = {k: v for k, v in closed_loop_models(horizons=(1,)).items()
+    ...           if k in ("replay", "prospective kinematic H1")}
+    >>> frame = closed_loop_study(seeds=[0], sensing=("onboard",), models=models, max_epochs=1,
+    ...                           n_segments=2, progress=False)  # doctest: +SKIP
+    >>> sorted(frame["plant"].unique())  # doctest: +SKIP
+    ['mismatched', 'nominal']
+    """
+    models = closed_loop_models() if models is None else dict(models)
+    estimator_params = dict(estimator_params or {})
+    if max_epochs is not None:
+        estimator_params["max_epochs"] = max_epochs
+    mismatch = dict(DEFAULT_MISMATCH if mismatch is None else mismatch)
+    jobs = [(s, int(seed)) for seed in seeds for s in sensing]
+    if not jobs:
+        raise ValueError("closed_loop_study needs at least one seed and one sensing scenario.")
+    outputs = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
+        delayed(_job)(s, seed, models, estimator_params, mismatch, rate, horizon, n_segments)
+        for s, seed in jobs)
+    if progress:
+        from tqdm.auto import tqdm
+
+        outputs = tqdm(outputs, total=len(jobs), desc="closed-loop jobs", unit="job")
+    rows, curves = [], []
+    for job_rows, job_curves in outputs:
+        rows += job_rows
+        curves += job_curves
+    keys = ["sensing", "plant", "model", "seed", "task"]
+    order = {name: i for i, name in enumerate(models)}
+    frame = pd.DataFrame(rows).sort_values(
+        keys, key=lambda c: c.map(order) if c.name == "model" else c).reset_index(drop=True)
+    frame.attrs["curves"] = curves
+    frame.attrs["setup"] = {"rate_hz": rate, "horizon": horizon, "n_segments": n_segments,
+                            "mismatch": mismatch, "estimator_params": estimator_params,
+                            "models": {k: [v[0], v[1]] for k, v in models.items()},
+                            "target": "ankle_angle_r", "level": "transtibial"}
+    return frame

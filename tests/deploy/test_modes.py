@@ -1,0 +1,101 @@
+"""Mode decisions over time: dwell, hold while uncertain, rate-limited head switches."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from skprospective.deploy._modes import ModeSwitcher, decide_modes
+
+LABELS = ["walk", "stairs", "sit"]
+
+
+def _proba(runs, confident=0.95, unsure=0.5):
+    """Rows of probabilities from (mode index, is_confident, length) runs."""
+    rows = []
+    for mode, sure, length in runs:
+        row = np.full(len(LABELS), (1 - (confident if sure else unsure)) / (len(LABELS) - 1))
+        row[mode] = confident if sure else unsure
+        rows += [row] * length
+    return np.array(rows)
+
+
+RUNS = st.lists(st.tuples(st.integers(0, 2), st.booleans(), st.integers(1, 12)),
+                min_size=1, max_size=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(runs=RUNS, dwell_samples=st.integers(1, 6))
+def test_switches_exactly_after_the_dwell_time_and_never_inside_it(runs, dwell_samples):
+    proba = _proba(runs)
+    rate = 100.0
+    modes = decide_modes(proba, LABELS, rate, threshold=0.8, dwell=dwell_samples / rate)
+    best = np.array(LABELS, dtype=object)[proba.argmax(axis=1)]
+    sure = proba.max(axis=1) >= 0.8
+    assert modes[0] == best[0]
+    for i in range(1, len(modes)):
+        if modes[i] != modes[i - 1]:
+            # Inside the dwell time no switch: the last dwell_samples were all the new mode.
+            assert i + 1 >= dwell_samples
+            window = slice(i + 1 - dwell_samples, i + 1)
+            assert np.all(best[window] == modes[i]) and np.all(sure[window])
+        else:
+            # ...and when they were (and the run started after the mode was in force),
+            # the switch happened.
+            start = i + 1 - dwell_samples
+            if start >= 1 and modes[i] != best[i] and np.all(best[start:i + 1] == best[i]) \
+                    and np.all(sure[start:i + 1]) and best[start - 1] != best[i] \
+                    and np.all(modes[start - 1:i] == modes[i]):
+                pytest.fail(f"no switch to {best[i]} at sample {i}")
+
+
+def test_an_uncertain_recogniser_holds_the_mode():
+    proba = _proba([(0, True, 5), (1, False, 50), (2, False, 50)])
+    modes = decide_modes(proba, LABELS, 100, threshold=0.8, dwell=0.0)
+    assert set(modes) == {"walk"}
+
+
+def test_dwell_is_given_in_seconds():
+    proba = _proba([(0, True, 10), (1, True, 30)])
+    at_100 = decide_modes(proba, LABELS, 100, dwell=0.1)
+    at_200 = decide_modes(proba, LABELS, 200, dwell=0.1)
+    # 0.1 s is 10 samples at 100 Hz and 20 at 200 Hz: the switch comes on the last of them.
+    assert list(at_100).index("stairs") == 10 + 10 - 1
+    assert list(at_200).index("stairs") == 10 + 20 - 1
+    assert ModeSwitcher(LABELS, 200, dwell=0.1).dwell_samples == 20
+
+
+@settings(max_examples=60, deadline=None)
+@given(jump=st.floats(-80, 80), max_rate=st.floats(10, 500), rate=st.sampled_from([100, 250]))
+def test_a_switch_never_moves_the_command_faster_than_max_rate(jump, max_rate, rate):
+    switcher = ModeSwitcher(["a", "b"], rate, dwell=0.0, max_rate=max_rate)
+    heads = np.array([10.0, 10.0 + jump])
+    commands = [switcher.step(p, heads)[1][0]
+                for p in [[1, 0]] * 3 + [[0, 1]] * int(rate)]
+    steps = np.abs(np.diff(commands))
+    assert np.all(steps <= max_rate / rate + 1e-9)
+    assert switcher.mode == "b" and switcher.n_switches == 1
+    if abs(jump) <= max_rate * 0.9:  # one second is enough to arrive
+        assert commands[-1] == pytest.approx(heads[1])
+
+
+def test_without_max_rate_the_head_switches_at_once():
+    switcher = ModeSwitcher(["a", "b"], 100, dwell=0.0)
+    outputs = [switcher.step(p, [0.0, 30.0])[1][0] for p in [[1, 0], [0, 1]]]
+    assert outputs == [0.0, 30.0]
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"sample_rate": 0}, "sample_rate"), ({"threshold": 0}, "threshold"),
+    ({"dwell": -1}, "dwell"), ({"max_rate": 0}, "max_rate"), ({"initial": "run"}, "initial"),
+])
+def test_bad_parameters_are_clear_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ModeSwitcher(LABELS, **{"sample_rate": 100, **kwargs})
+
+
+def test_wrong_number_of_probabilities_is_a_clear_error():
+    with pytest.raises(ValueError, match="Expected 3 probabilities"):
+        ModeSwitcher(LABELS, 100).update([0.5, 0.5])
+    with pytest.raises(ValueError, match="shape"):
+        decide_modes(np.ones((4, 2)) / 2, LABELS, 100)

@@ -1,0 +1,93 @@
+"""Task-free inference: the mode recogniser and routing by it."""
+
+import numpy as np
+import pytest
+
+from skprospective.datasets import make_gait_tasks
+from tests.helpers import incremental, learn, make_gait, task_parts
+
+
+@pytest.fixture(scope="module")
+def three_tasks():
+    """Three clearly different synthetic gait tasks (synthetic)."""
+    bunch = make_gait_tasks(n_tasks=3, n_samples=400, shift=2.0, random_state=1)
+    return (bunch.data.to_numpy(), np.asarray(bunch.target, dtype=float).ravel(),
+            np.asarray(bunch.task), np.asarray(bunch.sequence))
+
+
+@pytest.fixture(scope="module", params=["features", "windows"])
+def fitted(request, three_tasks):
+    est = incremental(strategy="replay", recognizer=request.param, max_epochs=4,
+                      recognizer_epochs=30)
+    return learn(est, three_tasks), three_tasks
+
+
+def test_recogniser_learns_every_task_with_rehearsal(fitted):
+    est, (X, y, task, sequence) = fitted
+    proba = est.predict_task_proba(X, sequence=sequence)
+    assert proba.shape == (len(X), 3)
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0, atol=1e-5)
+    predicted = est.predict_task(X, sequence=sequence)
+    accuracy = {t: np.mean(predicted[task == t] == t) for t in est.tasks_}
+    # Every task well above chance (1/3), the first one too, which only rehearsal keeps.
+    assert min(accuracy.values()) > 0.7, accuracy
+
+
+def test_auto_routing_with_a_correct_recogniser_equals_oracle_routing(fitted):
+    est, (X, y, task, sequence) = fitted
+    recognised = est.predict_task(X, sequence=sequence)
+    oracle_of_recognised = est.predict(X, task=recognised, sequence=sequence)
+    np.testing.assert_array_equal(est.predict(X, task="auto", sequence=sequence),
+                                  oracle_of_recognised)
+    right = recognised == task
+    np.testing.assert_array_equal(
+        est.predict(X, task="auto", sequence=sequence)[right],
+        est.predict(X, task=task, sequence=sequence)[right])
+
+
+def test_soft_routing_blends_the_heads_by_the_probabilities(fitted):
+    est, (X, y, task, sequence) = fitted
+    proba = est.predict_task_proba(X, sequence=sequence)
+    heads = np.stack([est.predict(X, task=t, sequence=sequence) for t in est.tasks_], axis=1)
+    np.testing.assert_allclose(est.predict(X, task="soft", sequence=sequence),
+                               (heads * proba).sum(axis=1), rtol=1e-5, atol=1e-4)
+
+
+def test_without_rehearsal_the_recogniser_forgets_earlier_modes(three_tasks):
+    X, y, task, sequence = three_tasks
+    common = dict(max_epochs=4, recognizer_epochs=30)
+    accuracy = {}
+    for strategy in ("replay", "none"):
+        est = learn(incremental(strategy=strategy, **common), three_tasks)
+        first = task == est.tasks_[0]
+        accuracy[strategy] = np.mean(est.predict_task(X[first], sequence=sequence[first])
+                                     == est.tasks_[0])
+    assert accuracy["replay"] > accuracy["none"] + 0.5, accuracy
+
+
+def test_regression_is_unchanged_by_the_recogniser(three_tasks):
+    X, y, task, sequence = three_tasks
+    a = learn(incremental(recognizer="features"), three_tasks)
+    b = learn(incremental(recognizer=None), three_tasks)
+    for t in a.tasks_:
+        np.testing.assert_array_equal(a.predict(X, task=t), b.predict(X, task=t))
+    assert b.recognizer_ is None and a.recognizer_ is not None
+
+
+def test_no_recogniser_is_a_clear_error():
+    X, y, task, sequence = make_gait()
+    parts = task_parts((X, y, task, sequence))
+    one = incremental().partial_fit(*parts[task[0]][:2])
+    with pytest.raises(ValueError, match="one task"):
+        one.predict(X[:5], task="auto")
+    shared = learn(incremental(head="shared"), (X, y, task, sequence))
+    with pytest.raises(ValueError, match="shared"):
+        shared.predict_task(X[:5])
+    off = learn(incremental(recognizer=None), (X, y, task, sequence))
+    with pytest.raises(ValueError, match="recognizer=None"):
+        off.predict(X[:5], task="soft")
+    fitted = learn(incremental(), (X, y, task, sequence))
+    with pytest.raises(ValueError, match="features"):
+        fitted.predict_task(X[:5, :2])
+    with pytest.raises(ValueError, match="reserved"):
+        incremental().fit(X, y, task=np.full(len(X), "auto"))

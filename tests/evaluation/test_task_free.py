@@ -1,0 +1,70 @@
+"""Mode-recognition metrics and the stitched-stream protocol."""
+
+import numpy as np
+import pytest
+
+from skprospective import TaskIncrementalRegressor
+from skprospective.evaluation import (mode_metrics, stitch_stream, task_free_evaluation,
+                                      task_stream)
+
+
+def test_metrics_of_a_hand_made_sequence():
+    true = ["walk"] * 20 + ["stairs"] * 20 + ["walk"] * 20
+    # Follows the first change 3 samples late, never follows the second, and makes one
+    # wrong switch (to "sit") inside the first walking part.
+    decided = (["walk"] * 5 + ["sit"] * 2 + ["walk"] * 16 + ["stairs"] * 37)
+    m = mode_metrics(true, decided, sample_rate=10, labels=["walk", "stairs", "sit"])
+    assert len(m["switch_delays"]) == 2  # one per true change
+    assert m["switch_delays"][0] == pytest.approx(0.3)
+    assert np.isnan(m["switch_delays"][1]) and m["missed_changes"] == 1
+    assert m["mean_switch_delay"] == pytest.approx(0.3)
+    assert m["switches"] == 3 and m["false_switches"] == 1  # to sit; back to walk is right
+    assert m["false_switches_per_minute"] == pytest.approx(1 / (60 / 10 / 60))
+    assert m["confusion"].loc["walk", "sit"] == 2
+    assert m["confusion"].loc["walk", "stairs"] == 20
+    assert m["confusion"].loc["stairs", "stairs"] == 17
+    assert m["balanced_accuracy"] == pytest.approx(np.mean([18 / 40, 17 / 20]))
+
+
+def test_perfect_decisions_score_perfectly():
+    true = np.repeat(["a", "b", "a"], 30)
+    m = mode_metrics(true, true, sample_rate=100)
+    assert m["balanced_accuracy"] == 1.0 and m["false_switches"] == 0
+    assert np.all(m["switch_delays"] == 0)
+
+
+def test_metrics_refuse_mismatched_lengths():
+    with pytest.raises(ValueError, match="same length"):
+        mode_metrics(["a", "b"], ["a"], sample_rate=10)
+
+
+def _two_modes():
+    t = np.arange(1200) / 100
+    task = np.repeat(["slow", "fast"], 600)
+    phase = 2 * np.pi * t * np.where(task == "slow", 0.8, 2.0)
+    # The two modes differ in a sensor's level, so a recogniser can tell them apart.
+    X = np.c_[np.sin(phase), np.cos(phase), np.where(task == "slow", -1.0, 1.0)]
+    y = 30 * np.sin(phase + np.where(task == "slow", 0.4, 1.2))
+    return task_stream(X, y, task)
+
+
+def test_stitching_keeps_order_and_lengths():
+    stream = _two_modes()
+    X, y, task = stitch_stream(stream, order=["fast", "slow"], repeats=2)
+    n_fast, n_slow = len(stream["fast"][2]), len(stream["slow"][2])
+    assert len(X) == len(y) == len(task) == 2 * (n_fast + n_slow)
+    assert task[0] == "fast" and task[n_fast] == "slow"
+    np.testing.assert_array_equal(X[:n_fast], stream["fast"][2])
+    with pytest.raises(ValueError, match="Unknown task"):
+        stitch_stream(stream, order=["run"])
+
+
+def test_task_free_protocol_on_distinct_modes():
+    est = TaskIncrementalRegressor(window=8, max_epochs=15, random_state=0)
+    scores = task_free_evaluation(est, _two_modes(), sample_rate=100, dwell=0.05,
+                                  repeats=2)
+    assert list(scores.index) == ["oracle", "auto", "switched", "soft", "shared_head"]
+    assert scores.loc["switched", "balanced_accuracy"] > 0.9
+    assert scores.loc["switched", "r2"] > scores.loc["oracle", "r2"] - 0.05
+    # Dwell turns window-by-window flicker into fewer switches, never more.
+    assert scores.loc["switched", "switches"] <= scores.loc["auto", "switches"]
