@@ -126,7 +126,9 @@ def private_imports_across_subpackages(imports):
         if unit(imp.module) == unit(imp.target):
             continue
         shared = imp.target.split(".")[1:] in ([name] for name in SHARED_PRIVATE)
-        if (is_private(imp.target) and not shared) or imp.name.startswith("_"):
+        dunder = imp.name.startswith("__") and imp.name.endswith("__")  # __version__
+        if (is_private(imp.target) and not shared) or (imp.name.startswith("_")
+                                                        and not dunder):
             bad.append(imp)
     return bad
 
@@ -226,10 +228,11 @@ def test_the_exemption_is_exactly_the_deprecated_fgsm_alias():
     assert len(exempt) == len(EXEMPT) == 1, "the FGSM alias is gone: remove its exemption"
     [imp] = exempt
     assert imp.path == "skprospective/preprocessing/__init__.py"
-    # Without the exemption this edge would close the cycle preprocessing <-> evaluation.
+    # Without the exemption this edge would close a cycle through preprocessing and
+    # evaluation (evaluation sits on top of everything that needs preprocessing).
     edges = subpackage_edges(IMPORTS) + exempt
-    assert ["evaluation", "preprocessing"] in find_cycles(
-        [(unit(i.module), unit(i.target)) for i in edges])
+    assert any({"evaluation", "preprocessing"} <= set(component) for component in find_cycles(
+        [(unit(i.module), unit(i.target)) for i in edges]))
 
 
 def _write(root, files):

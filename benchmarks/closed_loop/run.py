@@ -1,6 +1,6 @@
 """Closed-loop benchmark: which rehearsal keeps the device's own feedback loop stable?
 
-``skprospective.simulation.closed_loop_study`` trains every model task by task on the
+``skprospective.evaluation.closed_loop_study`` trains every model task by task on the
 bundled OpenCap activities (right ankle of a transtibial prosthesis; walking, sit-to-stand,
 squat, drop jump; the last trial of each task held out) with device-side sensors in two
 scenarios (``full``: the residual body plus the prosthetic foot IMU; ``onboard``: only what
@@ -35,8 +35,7 @@ import numpy as np
 import pandas as pd
 
 from skprospective._provenance import code_revision
-from skprospective.evaluation import compare_many
-from skprospective.simulation import closed_loop_models, closed_loop_study
+from skprospective.evaluation import closed_loop_models, closed_loop_study, compare_many
 
 HERE = Path(__file__).resolve().parent
 SENSING = ("onboard", "full")

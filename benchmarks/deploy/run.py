@@ -24,9 +24,9 @@ the architecture, not on the fit. Everything below comes from one run of this sc
    window 32, three tasks), saved in the current format and in format 1's layout (every
    rehearsal window stored whole), for comparison. It is trained for
    ``--quickstart-epochs`` (default 2, not the README's 30, to keep the run short): the
-   file's size does not depend on the epochs (the weights have a fixed size, and the
-   reservoir and the imagined rehearsal samples hold as many windows whatever the
-   training length).
+   size depends little on it (the weights have a fixed size and the reservoir keeps
+   the same windows; only the number of rehearsal samples may change: 6.51 MB after 1
+   epoch and 6.74 MB after 3 when this was written).
 
 The machine's load (1-minute load average and the share of both cores busy, from
 ``/proc/stat``) is recorded for every part: latency numbers mean little under load.
@@ -504,8 +504,10 @@ def markdown(results):
             f"{quick['bytes_now'] / 1e6:.1f} |",
             "",
             f"Trained {quick['epochs']} epoch(s) per task (the README's model trains 30; the "
-            f"size does not depend on it); {quick['n_weights']} network weights "
-            f"({4 * quick['n_weights'] / 1e6:.2f} MB as float32).",
+            f"size depends little on it, see the script's docstring); {quick['n_weights']} "
+            f"network weights ({4 * quick['n_weights'] / 1e6:.2f} MB as float32). Format 1's "
+            "layout is this run's archive with the compact arrays expanded back, as format 1 "
+            "wrote them.",
         ]
     return "\n".join(lines) + "\n"
 

@@ -1,6 +1,7 @@
 """Evaluation: continual-learning protocols, robustness (noise, FGSM), distribution shift,
 probes, gait stability, statistics and plots."""
 
+from ._closed_loop import DEFAULT_MISMATCH, closed_loop_models, closed_loop_study
 from ._fgsm import FGSM
 from ._grid import run_grid
 from ._plots import plot_stage_curves, plot_task_matrix
@@ -16,12 +17,15 @@ from ._task_free import mode_metrics, stitch_stream, task_free_evaluation
 
 __all__ = [
     "BENCHMARKS",
+    "DEFAULT_MISMATCH",
     "FGSM",
     "Benchmark",
     "Comparison",
     "ContinualResult",
     "ReproduceResult",
     "benchmark_streams",
+    "closed_loop_models",
+    "closed_loop_study",
     "compare",
     "compare_many",
     "contiguous_folds",

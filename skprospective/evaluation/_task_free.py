@@ -180,7 +180,7 @@ def task_free_evaluation(estimator, stream, sample_rate, *, order=None, repeats=
     >>> scores.index.tolist()
     ['oracle', 'auto', 'switched', 'soft']
     """
-    from ..deploy._modes import decide_modes
+    from ..deploy import decide_modes
 
     model = clone(estimator)
     for label, (X_tr, y_tr, _, _, s_tr, _) in stream.items():

@@ -13,10 +13,8 @@ from ._learned import StructuredCoupling
 from ._plant import MismatchedPlant
 from ._rollout import ClosedLoopResult, closed_loop
 from ._sensitivity import DynamicsSensitivity, angle_sensitivity
-from ._study import DEFAULT_MISMATCH, closed_loop_models, closed_loop_study
 
 __all__ = [
-    "DEFAULT_MISMATCH",
     "ClosedLoopResult",
     "DynamicsSensitivity",
     "KinematicCoupling",
@@ -25,7 +23,5 @@ __all__ = [
     "StructuredCoupling",
     "angle_sensitivity",
     "closed_loop",
-    "closed_loop_models",
-    "closed_loop_study",
     "dynamics_transitions",
 ]

@@ -35,7 +35,9 @@ def files(series, tmp_path_factory):
     model.partial_fit(named[:200], y[:200], task="walk")
     model.partial_fit(named[200:], y[200:], task="stairs")
     save_model(model, root / "model.skp")
-    export_model(model, root / "model.onnx")
+    # A .pt2 artifact (exports in a few seconds less than ONNX; what the command does with
+    # an artifact's metadata is the same; tests/cli/test_stream.py streams an ONNX one).
+    export_model(model, root / "model.pt2", format="pt2")
     X = X[:80]
     pd.DataFrame(X, columns=["imu_x", "imu_y", "imu_z"]).to_csv(root / "walk.csv", index=False)
     pd.DataFrame(X[:, :2], columns=["imu_x", "imu_y"]).to_csv(root / "short.csv", index=False)
@@ -84,7 +86,7 @@ def test_stream_refuses_what_is_not_a_model_or_artifact(files, capsys, model, ne
     one_error_line(capsys, code, 1, *needles)
 
 
-@pytest.mark.parametrize("model", ["model.skp", "model.onnx"])
+@pytest.mark.parametrize("model", ["model.skp", "model.pt2"])
 @pytest.mark.parametrize("argv, expected, needles", [
     (["--data", "short.csv"], 1, ["lacks 1 of the model's 3 feature column(s): imu_z"]),
     (["--data", "nothing.csv"], 1, ["nothing.csv", "No such file"]),
@@ -125,7 +127,7 @@ def test_required_options_and_commands_are_usage_errors(capsys):
 
 @pytest.mark.parametrize("argv, expected, needles", [
     (["--model", "missing.skp"], 1, ["cannot read --model", "No such file"]),
-    (["--model", "model.onnx"], 1, ["is a device artifact (onnx), not a model file"]),
+    (["--model", "model.pt2"], 1, ["is a device artifact (pt2), not a model file"]),
     (["--model", "opaque.pt"], 1, ["is not an skprospective model file"]),
     (["--model", "model.skp", "--task", "run"], 1, ["Unknown task(s) ['run']"]),
     (["--model", "model.skp", "--out", "no/such/folder/x.onnx"], 1, ["No such file"]),
@@ -134,7 +136,7 @@ def test_required_options_and_commands_are_usage_errors(capsys):
     (["--model", "model.skp", "--output-names", "a,b,c"], 1, ["output_names has 3"]),
 ])
 def test_export_errors(files, capsys, tmp_path, argv, expected, needles):
-    argv = [str(files / a) if a.endswith((".skp", ".onnx", ".pt")) else a for a in argv]
+    argv = [str(files / a) if a.endswith((".skp", ".pt2", ".pt")) else a for a in argv]
     if "--out" not in argv:
         argv += ["--out", str(tmp_path / "x.onnx")]
     else:

@@ -52,3 +52,26 @@ def test_tiny_run_writes_the_report_quietly(tmp_path, capsys):
     assert data["config"]["seeds"] == [0] and data["config"]["mode"] == "quick"
     assert "reproduce --quick --seeds 1" in data["provenance"]["command"]
     assert (out / "report.html").is_file() and any((out / "figures").glob("*.png"))
+
+
+def test_verdict_table_has_one_line_per_section():
+    import pandas as pd
+
+    from skprospective.cli._reproduce import verdict_table
+    from skprospective.evaluation import ReproduceResult
+    from skprospective.evaluation._reproduce import CLAIM, _new_section, closed_loop_sections
+
+    rows = [{"sensing": "onboard", "plant": "nominal", "model": m, "seed": s, "task": "walk",
+             "open_r2": 0.9, "closed_r2": 0.5 + 0.01 * s, "closed_rmse": 3.0,
+             "divergence_steps": 10}
+            for m in ("replay", "prospective g H1", "matched noise g H1") for s in range(3)]
+    sections = closed_loop_sections(pd.DataFrame(rows))
+    sections.append(_new_section(CLAIM["floor"], "epic5", status="skipped",
+                                 reason="needs --data-dir"))
+    result = ReproduceResult(sections=sections, runs=pd.DataFrame(), config={},
+                             provenance={}, datasets=[])
+    lines = verdict_table(result).splitlines()
+    assert lines[0].startswith("Verdicts") and lines[1].split()[:2] == ["§", "claim"]
+    assert len(lines) == 3 + len(sections)
+    assert "closed_loop" in lines[3] and "onboard sensing, nominal plant" in lines[3]
+    assert lines[4].split()[1] == "floor" and lines[4].rstrip().endswith("needs --data-dir")

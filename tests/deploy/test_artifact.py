@@ -19,8 +19,9 @@ from skprospective.preprocessing import causal_window_indices
 
 TASKS = ["walking", "sit_to_stand", "squat"]
 #: What each parity model is: its estimator parameters (test budgets; any weights do).
+#: The TCN model rehearses (replay), so it also has a buffer to look for in its artifacts.
 MODELS = {
-    "tcn": {"backbone": "tcn"},
+    "tcn": {"backbone": "tcn", "strategy": "replay"},
     "lstm": {"backbone": "lstm"},
     "transformer": {"backbone": "transformer"},
     "mlp": {"backbone": "mlp"},
@@ -29,6 +30,11 @@ MODELS = {
     "pnn_mlp": {"backbone": "mlp", "strategy": "pnn"},  # feature laterals
 }
 RTOL_SCALE = 1e-5
+#: (model, format) pairs of the parity test. An ONNX export costs ~7 s of CPU, so the
+#: second PNN (feature laterals: the same static-column graph, other layers) is checked
+#: through torch.export only; every backbone and the block-lateral PNN in both formats.
+PARITY = [(name, fmt) for name in MODELS for fmt in ("onnx", "pt2")
+          if (name, fmt) != ("pnn_mlp", "onnx")]
 
 
 @pytest.fixture(scope="module")
@@ -50,18 +56,30 @@ def fit_opencap(opencap, n_per_task=300, **params):
     return est
 
 
+class Exports:
+    """The parity models and their artifacts, each fitted or exported once, when first
+    asked for (exports are the slow part of this module)."""
+
+    def __init__(self, opencap, folder):
+        self.opencap, self.folder = opencap, folder
+        self._models, self._paths = {}, {}
+
+    def model(self, name):
+        if name not in self._models:
+            self._models[name] = fit_opencap(self.opencap, **MODELS[name])
+        return self._models[name]
+
+    def path(self, name, fmt):
+        if (name, fmt) not in self._paths:
+            path = self.folder / f"{name}.{fmt}"
+            export_model(self.model(name), path, format=fmt)
+            self._paths[name, fmt] = path
+        return self._paths[name, fmt]
+
+
 @pytest.fixture(scope="module")
 def exported(opencap, tmp_path_factory):
-    """name -> (estimator, ONNX path, .pt2 path), made once for the module."""
-    folder = tmp_path_factory.mktemp("artifacts")
-    out = {}
-    for name, params in MODELS.items():
-        est = fit_opencap(opencap, **params)
-        onnx_path, pt2_path = folder / f"{name}.onnx", folder / f"{name}.pt2"
-        export_model(est, onnx_path)
-        export_model(est, pt2_path, format="pt2")
-        out[name] = est, onnx_path, pt2_path
-    return out
+    return Exports(opencap, tmp_path_factory.mktemp("artifacts"))
 
 
 def tolerance(est):
@@ -95,8 +113,7 @@ def run_pt2(path, windows):
         return program.module()(torch.as_tensor(windows)).numpy()
 
 
-@pytest.mark.parametrize("name", list(MODELS))
-@pytest.mark.parametrize("fmt", ["onnx", "pt2"])
+@pytest.mark.parametrize("name, fmt", PARITY)
 def test_artifact_equals_predict_on_real_windows_for_every_head(exported, opencap, name, fmt):
     """ONNX (onnxruntime) and torch.export outputs equal ``predict`` on the windows of the
     bundled OpenCap data (the first 400 samples of each of the seven activities, so also
@@ -113,12 +130,12 @@ def test_artifact_equals_predict_on_real_windows_for_every_head(exported, openca
     about two; it is 0.0002 deg for this knee, far below the 0.01 deg resolution of the
     CAN signal. A wrong head, column, scaling or window order is off by whole degrees.
     """
-    est, onnx_path, pt2_path = exported[name]
+    est, path = exported.model(name), exported.path(name, fmt)
     X, _, task, sequence = opencap
     rows = parity_rows(task)
     X, sequence = X.iloc[rows], sequence[rows]
     windows = raw_windows(est, X, sequence)
-    angles = run_onnx(onnx_path, windows) if fmt == "onnx" else run_pt2(pt2_path, windows)
+    angles = run_onnx(path, windows) if fmt == "onnx" else run_pt2(path, windows)
     assert angles.shape == (len(X), len(TASKS), 1) and angles.dtype == np.float32
     atol = tolerance(est)
     for k, label in enumerate(est.tasks_):
@@ -133,13 +150,12 @@ def test_one_stream_through_the_artifact_runtime_equals_batch_predict(
         exported, opencap, name, fmt):
     """Sample by sample through StreamingPredictor.from_artifact, with task switches and a
     reset at every new trial, equals batch predict (same tolerance and reason as above)."""
-    est, onnx_path, pt2_path = exported[name]
+    est, path = exported.model(name), exported.path(name, fmt)
     X, _, task, sequence = opencap
     rows = np.r_[np.flatnonzero(task == "squat")[:150], np.flatnonzero(task == "walking")[:150]]
     Xs, seq = X.to_numpy()[rows], sequence[rows]
     labels = np.where(np.arange(len(rows)) % 97 < 40, "walking", "squat")  # switch often
-    stream = StreamingPredictor.from_artifact(onnx_path if fmt == "onnx" else pt2_path,
-                                              task=labels[0])
+    stream = StreamingPredictor.from_artifact(path, task=labels[0])
     assert stream.runtime == {"onnx": "onnxruntime", "pt2": "torch.export"}[fmt]
     online = []
     for i, x in enumerate(Xs):
@@ -153,7 +169,7 @@ def test_one_stream_through_the_artifact_runtime_equals_batch_predict(
 
 
 def test_the_onnx_step_binds_the_ring_buffer_once(exported, opencap):
-    est, onnx_path, _ = exported["tcn"]
+    est, onnx_path = exported.model("tcn"), exported.path("tcn", "onnx")
     X = opencap[0].to_numpy()
     stream = StreamingPredictor.from_artifact(onnx_path, task="squat")
     runner = stream._runner
@@ -188,7 +204,8 @@ def test_multi_output_artifact_streams_into_out(knee_ankle_model, series, tmp_pa
 
 
 def test_metadata_describes_the_model(exported, opencap):
-    est, onnx_path, pt2_path = exported["tcn"]
+    est, onnx_path, pt2_path = (exported.model("tcn"), exported.path("tcn", "onnx"),
+                                exported.path("tcn", "pt2"))
     session = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
     raw = session.get_modelmeta().custom_metadata_map
     meta = {k.removeprefix("skprospective."): json.loads(v) for k, v in raw.items()}
@@ -197,8 +214,7 @@ def test_metadata_describes_the_model(exported, opencap):
     assert meta["window"] == est.window and meta["n_features"] == 81
     assert meta["tasks"] == TASKS and meta["n_outputs"] == 1 and meta["y_1d"] is True
     assert meta["sampling_rate_hz"] is None and meta["units"] is None
-
-
+    assert meta["estimator"] == "TaskIncrementalRegressor" and meta["backbone"] == "tcn"
     assert meta["skprospective_version"] == skprospective.__version__
     assert [i.name for i in session.get_inputs()] == ["windows"]
     assert [o.name for o in session.get_outputs()] == ["angles"]
@@ -212,19 +228,20 @@ def test_metadata_describes_the_model(exported, opencap):
 
 
 def test_chosen_tasks_and_recorded_facts(exported, opencap, tmp_path):
-    est = exported["tcn"][0]
+    est = exported.model("tcn")
     X, _, _, sequence = opencap
-    path = tmp_path / "squat_walk.onnx"
+    path = tmp_path / "squat_walk.pt2"
     meta = export_model(est, path, tasks=["squat", "walking"], sampling_rate=100,
-                        output_names=["knee_angle_r"], units="deg")
+                        output_names=["knee_angle_r"], units="deg", format="pt2")
     assert meta["tasks"] == ["squat", "walking"] and meta["sampling_rate_hz"] == 100.0
     assert meta["output_names"] == ["knee_angle_r"] and meta["units"] == ["deg"]
     assert meta["output"]["shape"] == ["batch", 2, 1]
     windows = raw_windows(est, X[:200], sequence[:200])
-    angles = run_onnx(path, windows)
-    np.testing.assert_allclose(angles[:, 0, 0], est.predict(X[:200], task="squat",
-                                                            sequence=sequence[:200]),
-                               rtol=0, atol=tolerance(est))
+    angles = run_pt2(path, windows)
+    for k, label in enumerate(["squat", "walking"]):  # the chosen order, not the learned
+        np.testing.assert_allclose(angles[:, k, 0], est.predict(X[:200], task=label,
+                                                                sequence=sequence[:200]),
+                                   rtol=0, atol=tolerance(est))
     assert export_model(est, tmp_path / "one.pt2", tasks="squat", format="pt2")["tasks"] == [
         "squat"]
     with pytest.raises(ValueError, match=r"Unknown task\(s\) \['run'\]"):
@@ -246,26 +263,25 @@ def test_chosen_tasks_and_recorded_facts(exported, opencap, tmp_path):
 def test_shared_head_artifact(opencap, tmp_path):
     est = fit_opencap(opencap, n_per_task=120, head="shared")
     X, _, _, sequence = opencap
-    export_model(est, tmp_path / "shared.onnx")
-    angles = run_onnx(tmp_path / "shared.onnx", raw_windows(est, X[:300], sequence[:300]))
+    export_model(est, tmp_path / "shared.pt2", format="pt2")
+    angles = run_pt2(tmp_path / "shared.pt2", raw_windows(est, X[:300], sequence[:300]))
     expected = est.predict(X[:300], sequence=sequence[:300])
     for k in range(len(TASKS)):
         np.testing.assert_allclose(angles[:, k, 0], expected, rtol=0,
                                    atol=tolerance(est))
-    stream = StreamingPredictor.from_artifact(tmp_path / "shared.onnx")  # no task needed
+    stream = StreamingPredictor.from_artifact(tmp_path / "shared.pt2")  # no task needed
     assert stream.step(X.iloc[0].to_numpy()) == pytest.approx(expected[0], abs=1e-3)
 
 
-def test_an_artifact_holds_no_training_data(opencap, tmp_path):
+def test_an_artifact_holds_no_training_data(exported, tmp_path):
     """Weights, scaling and metadata only: no tensor is as large as the rehearsal buffer's
     or the rehearsal samples' smallest array, and the file is about the weights' size."""
-    replay = fit_opencap(opencap, n_per_task=800, strategy="replay")
+    replay = exported.model("tcn")  # replay: it has a buffer
+    assert replay.buffer_ is not None and replay.rehearsal_samples_
     smallest = min(min(i.windows.size for i in replay.buffer_.items.values()),
                    min(w.numel() for w, _ in replay.rehearsal_samples_.values()))
     n_weights = sum(p.numel() for p in replay.module_.parameters())
-    onnx_path, pt2_path = tmp_path / "replay.onnx", tmp_path / "replay.pt2"
-    export_model(replay, onnx_path)
-    export_model(replay, pt2_path, format="pt2")
+    onnx_path, pt2_path = exported.path("tcn", "onnx"), exported.path("tcn", "pt2")
     model = onnx.load(str(onnx_path))
     assert max(onnx.numpy_helper.to_array(t).size for t in model.graph.initializer) < smallest
     program = torch.export.load(str(pt2_path))
@@ -281,7 +297,8 @@ def test_an_artifact_holds_no_training_data(opencap, tmp_path):
 
 
 def test_file_kind_tells_files_apart_by_content(exported, tmp_path):
-    est, onnx_path, pt2_path = exported["linear"]
+    est, onnx_path, pt2_path = (exported.model("linear"), exported.path("linear", "onnx"),
+                                exported.path("linear", "pt2"))
     save_model(est, tmp_path / "model.onnx")  # misleading names on purpose
     (tmp_path / "artifact.skp").write_bytes(onnx_path.read_bytes())
     (tmp_path / "artifact.pt").write_bytes(pt2_path.read_bytes())

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skprospective.deploy._modes import ModeSwitcher, decide_modes
+from skprospective.deploy import ModeSwitcher, decide_modes
 
 LABELS = ["walk", "stairs", "sit"]
 

@@ -17,7 +17,7 @@ DEFAULTS = {
     "si": {"si_lambda": 1.0, "xi": 0.1},
     "gem": {"memory_strength": 0.5, "memory_batch_size": 100},
     "pnn": {"lateral": "auto"},
-    "noise": {"scale": 0.1, "noisy_fraction": 0.5, "where": "newest"},
+    "noise": {"scale": 0.1, "noisy_fraction": 0.5, "where": "newest", "budget": "extra"},
 }
 CHANGED = {"ewc": {"ewc_lambda": 7.0}, "si": {"xi": 0.3}, "gem": {"memory_strength": 0.0},
            "pnn": {"lateral": "features"}, "noise": {"scale": 0.25}}

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from sklearn.exceptions import NotFittedError
 
 from skprospective.simulation import KinematicCoupling, StructuredCoupling, angle_sensitivity
-from skprospective.simulation._study import device_channels
+from skprospective.evaluation._closed_loop import device_channels
 
 from .helpers import arrays
 

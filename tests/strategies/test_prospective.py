@@ -211,7 +211,8 @@ def test_regressor_parameters_are_validated_and_imagination_is_gone():
     assert MatchedNoise(horizon=3).get_params() == {
         "dynamics_hidden": 64, "dynamics_epochs": 30, "dynamics_lr": 1e-3,
         "imagined_fraction": 0.5, "horizon": 3, "coupling": None, "dynamics_history": 1,
-        "n_dynamics": 1, "dynamics_rollout": 1, "max_disagreement": None}
+        "n_dynamics": 1, "dynamics_rollout": 1, "max_disagreement": None, "budget": "extra",
+        "imagine_if": "responds"}
     # Matched noise is switched on one way only: strategy=MatchedNoise(...).
     assert "imagination" not in Prospective().get_params()
     assert "imagination" not in ProspectiveRehearsalRegressor().get_params()

@@ -6,8 +6,8 @@ with the device-side sensors of :func:`~skprospective.datasets.residual_limb`, i
 sensing scenarios (``"full"``: the residual body plus the prosthetic foot IMU; ``"onboard"``:
 only what the prosthesis carries). Every model is evaluated open loop (recorded windows)
 and closed loop: 40-step rollouts in which each prediction is fed through the plant into
-the next input, on the nominal plant (:class:`KinematicCoupling`, the one the recording came
-from) and on a mismatched one (:class:`MismatchedPlant`: gain, mounting offset, noise,
+the next input, on the nominal plant (:class:`~skprospective.simulation.KinematicCoupling`, the one the recording came
+from) and on a mismatched one (:class:`~skprospective.simulation.MismatchedPlant`: gain, mounting offset, noise,
 actuation delay and lag the imagination never saw).
 """
 
@@ -18,14 +18,11 @@ import numpy as np
 import pandas as pd
 from joblib import Parallel, delayed
 
-from ._couplings import KinematicCoupling
-from ._learned import StructuredCoupling
-from ._plant import MismatchedPlant
-from ._rollout import closed_loop
+from ..simulation import KinematicCoupling, MismatchedPlant, StructuredCoupling, closed_loop
 
 __all__ = ["DEFAULT_MISMATCH", "closed_loop_models", "closed_loop_study"]
 
-#: The mismatched evaluation plant (see :class:`MismatchedPlant`): 10 % transmission
+#: The mismatched evaluation plant (see :class:`~skprospective.simulation.MismatchedPlant`): 10 % transmission
 #: error, a 2 degree mounting offset, 0.5 (deg, deg/s) sensor noise, one extra sample of
 #: actuation delay and a 30 ms actuator lag.
 DEFAULT_MISMATCH = {"gain": 0.9, "offset": 2.0, "noise": 0.5, "delay": 1, "lag": 0.03}
@@ -59,8 +56,9 @@ def closed_loop_models(horizons=(1, 10), couplings=("kinematic", "g", "structure
     """The study's models: name -> (strategy name, strategy parameters).
 
     ``"kinematic"`` imagines through the plant's own kinematics, ``"g"`` with the paper's
-    learned dynamics model, ``"structured"`` with a :class:`StructuredCoupling` learned from
-    the first task's recordings; each beside its matched-noise control.
+    learned dynamics model, ``"structured"`` with a
+    :class:`~skprospective.simulation.StructuredCoupling` learned from the first task's
+    recordings; each beside its matched-noise control.
 
     Parameters
     ----------
@@ -74,6 +72,12 @@ def closed_loop_models(horizons=(1, 10), couplings=("kinematic", "g", "structure
     models : dict
         ``"none"``, ``"replay"`` and, per coupling and horizon, ``"prospective <coupling>
         H<h>"`` and ``"matched noise <coupling> H<h>"``.
+
+    Examples
+    --------
+    >>> from skprospective.evaluation import closed_loop_models
+    >>> sorted(closed_loop_models(horizons=(10,), couplings=("kinematic",)))
+    ['matched noise kinematic H10', 'none', 'prospective kinematic H10', 'replay']
     """
     models = {"none": ("none", {}), "replay": ("replay", {})}
     for coupling in couplings:
@@ -183,7 +187,7 @@ def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=No
 
     Examples
     --------
-    >>> from skprospective.simulation import closed_loop_models, closed_loop_study
+    >>> from skprospective.evaluation import closed_loop_models, closed_loop_study
     >>> models = {k: v for k, v in closed_loop_models(horizons=(1,)).items()
     ...           if k in ("replay", "prospective kinematic H1")}
     >>> frame = closed_loop_study(seeds=[0], sensing=("onboard",), models=models, max_epochs=1,
