@@ -128,31 +128,7 @@ numpydoc_validation_checks = {"GL08", "SS01", "PR01", "PR02", "PR03", "RT01", "Y
 # comment where it is assigned). These objects are excluded from numpydoc's own
 # validation; docs/_ext/skp_docs.py validates them itself and fails the build on any
 # *other* violation, and on an entry that no longer applies (fixed: delete it here).
-skp_known_violations = {
-    # skprospective/deploy/_codec.py
-    "skprospective.deploy.DecodedCommand": {"PR01"},
-    # skprospective/deploy/_exporter.py
-    "skprospective.deploy.ExporterReport": {"PR01"},
-    "skprospective.deploy.ExporterReport.as_dict": {"RT01"},
-    # skprospective/deploy/_limiter.py
-    "skprospective.deploy.LimiterReport": {"PR01"},
-    "skprospective.deploy.LimiterReport.as_dict": {"RT01"},
-    "skprospective.deploy.SafetyLimiter.reset": {"PR01", "RT01"},
-    # skprospective/deploy/_loop.py
-    "skprospective.deploy.StreamReport": {"PR01"},
-    "skprospective.deploy.StreamReport.as_dict": {"RT01"},
-    "skprospective.deploy.check_chain": {"PR01"},
-    # skprospective/deploy/_receiver.py
-    "skprospective.deploy.CANReceiver": {"PR03"},
-    "skprospective.deploy.CANReceiver.receive_all": {"PR01"},
-    "skprospective.deploy.CANReceiver.recv": {"PR01", "RT01"},
-    "skprospective.deploy.CANReceiver.report": {"RT01"},
-    "skprospective.deploy.ReceivedCommand": {"PR01"},
-    # skprospective/deploy/_streaming.py
-    "skprospective.deploy.StreamingPredictor.reset": {"RT01"},
-    # skprospective/evaluation/_reproduce.py (in progress)
-    "skprospective.evaluation.ReproduceResult.to_dict": {"RT01"},
-}
+skp_known_violations = {}
 
 numpydoc_validation_exclude = {rf"^{re.escape(name)}$" for name in skp_known_violations}
 

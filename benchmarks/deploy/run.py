@@ -33,8 +33,12 @@ The machine's load (1-minute load average and the share of both cores busy, from
 
 Run from the repository root::
 
-    python benchmarks/deploy/run.py                  # about 5 minutes (2 x 60 s loops)
+    python benchmarks/deploy/run.py                  # 4-6 minutes (2 x 60 s loops)
     python benchmarks/deploy/run.py --loop-seconds 5 --no-quickstart    # about 2 minutes
+
+The committed ``results.md`` was written with ``--rounds 20 --imports 5`` (the defaults
+then) and took 8.0 minutes on the 2 shared cores at a load average of 5 to 6; the
+defaults are now 10 rounds and 3 interpreters (about 2.5 minutes less at that load).
 
 Results go to ``results.json`` (every number) and ``results.md`` (the tables) in ``--out``,
 by default next to this script. Needs the ``deploy`` extra (onnx, onnxscript, onnxruntime).
@@ -519,8 +523,8 @@ def main(argv=None):
     parser.add_argument("--loops", default="onnxruntime,traced",
                         help="comma-separated predictors for the loop (onnxruntime, "
                         "torch.export, traced, eager)")
-    parser.add_argument("--rounds", type=int, default=20, help="latency rounds (500 steps each)")
-    parser.add_argument("--imports", type=int, default=5,
+    parser.add_argument("--rounds", type=int, default=10, help="latency rounds (500 steps each)")
+    parser.add_argument("--imports", type=int, default=3,
                         help="fresh interpreters per import statement")
     parser.add_argument("--no-quickstart", dest="quickstart", action="store_false",
                         help="skip training the README quick-start model for its "
@@ -536,7 +540,8 @@ def main(argv=None):
 
     torch.set_num_threads(1)
     started = time.perf_counter()
-    results = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": machine(), "load": {}}
+    results = {"date": time.strftime("%Y-%m-%d %H:%M"), "machine": machine(), "load": {},
+               "arguments": {k: str(v) for k, v in vars(args).items()}}
     data = opencap()
     X = np.array(data[0], dtype=np.float64)  # a writable copy
     est = fitted_model(data)

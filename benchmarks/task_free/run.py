@@ -31,8 +31,7 @@ from tqdm.auto import tqdm
 from skprospective import TaskIncrementalRegressor
 from skprospective._provenance import code_revision
 from skprospective.deploy import decide_modes
-from skprospective.evaluation import (BENCHMARKS, benchmark_streams, mode_metrics,
-                                      stitch_stream)
+from skprospective.evaluation import BENCHMARKS, benchmark_streams, mode_metrics, stitch_stream
 from skprospective.metrics import r2, rmse
 
 HERE = Path(__file__).resolve().parent

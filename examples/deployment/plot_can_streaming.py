@@ -29,6 +29,7 @@ from skprospective.deploy import (
     CANReceiver,
     SafetyLimiter,
     StreamingPredictor,
+    export_model,
     run_stream,
 )
 from skprospective.evaluation import split_task
@@ -50,7 +51,10 @@ model.fit(X_train, y_train, sequence=s_train)
 samples = X_test[:200].copy()
 samples[90:95] = np.nan
 rate = 100.0
-predictor = StreamingPredictor(model, trace=True)
+# The device runs the exported artifact (ONNX, onnxruntime), not the training state.
+artifact = Path(tempfile.mkdtemp(prefix="skprospective-")) / "knee.onnx"
+export_model(model, artifact, sampling_rate=rate)
+predictor = StreamingPredictor.from_artifact(artifact)
 raw = np.array([predictor.step(x) for x in samples])
 predictor.reset()
 limiter = SafetyLimiter(lower=0.0, upper=60.0, max_rate=300.0, rate_hz=rate,

@@ -33,15 +33,17 @@ from skprospective.preprocessing import causal_window_indices
 # %%
 # A replay model that learns three activities of the bundled OpenCap recordings one
 # after the other (right knee angle from a transfemoral user's residual body, 100 Hz).
-# Replay keeps a rehearsal buffer of past windows: part of the training state.
+# Replay keeps a rehearsal buffer of past windows: part of the training state. No mode
+# recogniser (``recognizer=None``): an artifact holds the task heads, and the task is
+# chosen by the caller.
 gait = residual_limb(load_opencap_activities(target="knee_angle_r"),
                      target="knee_angle_r", level="transfemoral")
 X, y = gait.data, np.asarray(gait.target, dtype=float).ravel()
 task, sequence = np.asarray(gait.task), np.asarray(gait.sequence)
 tasks = ["walking", "sit_to_stand", "squat"]
-model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=3,
-                                 random_state=0)
-train = {"walking": 300, "sit_to_stand": 600, "squat": 600}  # samples of each
+model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=4,
+                                 recognizer=None, random_state=0)
+train = {"walking": 300, "sit_to_stand": 400, "squat": 400}  # samples of each
 for label in tasks:
     rows = np.flatnonzero(task == label)[:train[label]]
     model.partial_fit(X.iloc[rows], y[rows], task=label, sequence=sequence[rows])
@@ -77,8 +79,9 @@ for k, label in enumerate(tasks):
 
 # %%
 # Streaming: one sample in, one angle out, through the same artifact
-# (onnxruntime, one thread, preallocated buffers) and through the eager estimator (torch
-# modules, torch's threads). The step time of each, over the same samples.
+# (onnxruntime, one thread, preallocated buffers) and through the eager estimator (its
+# torch modules, on torch's threads; ``skprospective stream`` uses one). The step time
+# of each, over the same samples.
 stream = StreamingPredictor.from_artifact(folder / "knee.onnx", task="walking")
 eager = StreamingPredictor(model, task="walking")
 samples = X.to_numpy()[rows[:300]]
@@ -96,7 +99,7 @@ for name, predictor in {"eager estimator": eager, "ONNX artifact": stream}.items
 # %%
 # Left: the recorded knee angle and each head of the artifact on held-out walking,
 # then squat (the head that matches the activity should follow it best; these models
-# trained for three epochs only). Right: the time of a streaming step, per runtime
+# trained for four epochs only). Right: the time of a streaming step, per runtime
 # (machine-dependent; ``benchmarks/deploy`` measures it properly).
 fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4), width_ratios=[2.2, 1])
 t = np.arange(len(rows)) / gait.sampling_rate

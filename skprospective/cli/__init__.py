@@ -4,8 +4,8 @@ Errors are one line on stderr, ``skprospective: error: <message>``, with exit co
 for a usage error (a bad option or value) and 1 for a failure while running (a missing
 or unreadable file, a file that is not a model, a CSV without the model's columns, limits
 outside the DBC's range, an unknown task...); no traceback unless ``--debug`` is given.
-A sub-command signals an expected failure by raising :class:`CommandError` (or
-:class:`UsageError`); ``OSError``, ``ValueError`` and ``ImportError`` are shown the same
+A sub-command signals an expected failure by raising ``CommandError`` (or
+``UsageError``); ``OSError``, ``ValueError`` and ``ImportError`` are shown the same
 way, and anything else as one line that names the exception and suggests ``--debug``.
 """
 

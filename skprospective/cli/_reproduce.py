@@ -136,10 +136,7 @@ def verdict_table(result):
     >>> print(verdict_table(empty))
     Verdicts: none (no section ran)
     """
-    from ..evaluation._reproduce import CLAIMS
-
-    keys = {c.number: c.key for c in CLAIMS}
-    rows = [(str(s.number), keys.get(s.number, s.key), s.paper_ref, s.dataset,
+    rows = [(str(s.number), s.key, s.paper_ref, s.dataset,
              s.verdict or s.status, s.summary_line() if s.status == "done" else s.reason)
             for s in result.sections]
     if not rows:

@@ -21,7 +21,6 @@ import numpy as np
 import torch
 from sklearn.utils.validation import check_is_fitted
 
-from ..rehearsal._buffer import pack_rows
 from ..strategies import STRATEGIES, Strategy
 from ._base import SCALING
 from ._prospective import ProspectiveRehearsalRegressor
@@ -106,8 +105,16 @@ def _pack(part):
     if not (isinstance(part, torch.Tensor) and part.ndim == 3 and part.is_floating_point()
             and part.numel()):
         return part
-    rows, (index,) = pack_rows(part.detach().cpu().contiguous().numpy())
-    return {"rows": torch.as_tensor(rows), "index": torch.as_tensor(index)}
+    # The same packing as TaskBalancedReservoir.state_dict (rehearsal.pack_rows), kept
+    # here: a subpackage's private helpers are not imported across subpackages.
+    flat = part.detach().cpu().contiguous().reshape(-1, part.shape[-1]).numpy()
+    keys = flat.view(np.dtype((np.void, flat.dtype.itemsize * flat.shape[1]))).ravel()
+    _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")  # rows in order of first appearance
+    rank = np.empty(len(order), dtype=np.int32)
+    rank[order] = np.arange(len(order), dtype=np.int32)
+    index = rank[inverse.ravel()].reshape(part.shape[:-1])
+    return {"rows": torch.as_tensor(flat[first[order]]), "index": torch.as_tensor(index)}
 
 
 def _unpack(part):

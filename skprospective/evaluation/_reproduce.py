@@ -474,7 +474,7 @@ def _compare_all(specs, alpha=0.05):
 
 
 def section_verdict(verdicts):
-    """One verdict for a section from its comparisons' verdicts (see :data:`VERDICT_RULE`).
+    """One verdict for a section from its comparisons' verdicts (see ``VERDICT_RULE``).
 
     Examples
     --------
@@ -944,13 +944,17 @@ def _joint_run(job, estimator, stream):
 
 
 def _closed_loop_function():
-    """``skprospective.simulation.closed_loop_study``, or None and why it is missing."""
-    try:
-        from .. import simulation
+    """``skprospective.evaluation.closed_loop_study``, or None and why it is missing.
 
-        return simulation.closed_loop_study, ""
+    Looked up on the package at call time (not imported here), so a build without the
+    study reports section 9 as skipped instead of failing to import.
+    """
+    try:
+        from .. import evaluation
+
+        return evaluation.closed_loop_study, ""
     except (ImportError, AttributeError) as exc:
-        return None, (f"skprospective.simulation.closed_loop_study is not available "
+        return None, (f"skprospective.evaluation.closed_loop_study is not available "
                       f"({type(exc).__name__}: {exc})")
 
 
@@ -982,9 +986,9 @@ def _closed_loop_kwargs(config):
         scenarios = list(sensing) if sensing else [None]
     models = None
     if config.closed_loop_models and "models" in params:
-        from .. import simulation
+        from .. import evaluation
 
-        catalogue = getattr(simulation, "closed_loop_models", None)
+        catalogue = getattr(evaluation, "closed_loop_models", None)
         if catalogue is not None:
             models = {k: v for k, v in catalogue().items() if k in config.closed_loop_models}
             if config.dynamics_epochs is not None:  # the reduced budget of the other runs
@@ -1770,10 +1774,10 @@ def _estimate_closed_loop(results, config, epoch_factor, full_seeds):
     try:
         import inspect
 
-        from .. import simulation
+        from .. import evaluation
 
-        n_models = len(simulation.closed_loop_models())
-        n_scenarios = len(inspect.signature(simulation.closed_loop_study)
+        n_models = len(evaluation.closed_loop_models())
+        n_scenarios = len(inspect.signature(evaluation.closed_loop_study)
                           .parameters["sensing"].default)
     except Exception:  # the study's catalogue is optional in the contract
         n_models, n_scenarios = trained.index.get_level_values("model").nunique(), 2
@@ -1808,7 +1812,7 @@ def reproduce(mode="quick", *, data_dir=None, seeds=None, out="skprospective-rep
     it needs are trained (task by task through :func:`run_grid`, or jointly), the
     comparisons the paper makes are tested with paired Wilcoxon signed-rank tests,
     Bonferroni-corrected over the section, and each gets a verdict — holds, does not
-    hold or inconclusive — by the rule in :data:`VERDICT_RULE`. ``out`` receives
+    hold or inconclusive — by the rule in ``VERDICT_RULE``. ``out`` receives
     ``report.html`` (self-contained), ``report.md``, ``figures/*.png`` and
     ``results.json`` (every number; :meth:`ReproduceResult.load` reads it back).
 
@@ -1985,7 +1989,7 @@ def _closed_loop(results, config):
         restricted.append("models " + ", ".join(models) + " only")
     for section in sections:
         section.notes.append(
-            "skprospective.simulation.closed_loop_study: task-incremental learning on the "
+            "skprospective.evaluation.closed_loop_study: task-incremental learning on the "
             "bundled OpenCap activities with device-side sensors, each model rolled out "
             "closed loop through the nominal plant (the kinematic coupling) and a mismatched "
             f"one, at the budget of this report (max_epochs {config.max_epochs or 'default'})."

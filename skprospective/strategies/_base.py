@@ -27,18 +27,18 @@ class TaskData:
     scaling : tuple of ndarrays (x_mean, x_scale, y_mean, y_scale), optional
         The estimator's standardisation (raw = scaled * scale + mean), for
         strategies that work with raw sensor values (a known coupling).
-    series : tuple of (Tensor, Tensor, ndarray), optional
-        The training part as time series: scaled samples ``(n, n_features)``, scaled
-        targets ``(n, n_outputs)`` and the run id of each sample (for multi-step
-        dynamics losses and couplings learned from the recording).
-    feature_names : tuple of str, optional
-        The estimator's input column names, when it saw them.
     buffer_extras : dict, optional
         Per-validation-step arrays the rehearsal buffer keeps beside each window
         (see :func:`skprospective.rehearsal.rehearsal_paths`).
     transition_windows : Tensor of shape (n_transitions, window, n_features), optional
         The causal window ending at each ``x_k`` of ``transitions`` (for dynamics
         models that see a history).
+    series : tuple of (Tensor, Tensor, ndarray), optional
+        The training part as time series: scaled samples ``(n, n_features)``, scaled
+        targets ``(n, n_outputs)`` and the run id of each sample (for multi-step
+        dynamics losses and couplings learned from the recording).
+    feature_names : tuple of str, optional
+        The estimator's input column names, when it saw them.
     """
 
     label: object

@@ -62,11 +62,27 @@ class Prospective(Strategy):
         position)`` and ``memory`` (e.g. :class:`skprospective.simulation.KinematicCoupling`)
         that replaces the learned ``g_t`` ("physics-informed" imagination); it works in
         raw units on the estimator's input columns. None (the paper) fits ``g_t``. A
-        coupling is not written by ``save_model`` (only plain values are).
+        coupling that has a ``fit(X, y, sequence)`` method and is not fitted yet (e.g.
+        :class:`skprospective.simulation.StructuredCoupling`) is fitted on every task's
+        recorded training part, one copy per task. A coupling is not written by
+        ``save_model`` (only plain values are).
     dynamics_history : int, default=1
         Past samples each ``g_t`` sees: 1 is the paper's ``g_t(x_k, y_k)``; ``h > 1``
         gives ``g_t(x_{k-h+1}, ..., x_k, y_k)`` (at most the estimator's ``window``),
         for sensors whose next reading depends on more than the present state.
+    n_dynamics : int, default=1
+        Dynamics models per task: with more than one, ``g_t`` is an ensemble
+        (:class:`skprospective.nn.DynamicsEnsemble`, members trained from different
+        initialisations on the same transitions) that imagines with the members' mean.
+    dynamics_rollout : int, default=1
+        Steps of ``g_t``'s training loss: 1 is the paper's one-step loss; ``R > 1`` unrolls
+        ``g_t`` on the recorded angles for R steps and penalises every predicted sample
+        (:class:`skprospective.nn.Rollout`), so that rollouts over the ``horizon`` it
+        is used at drift less. Needs ``dynamics_history=1``.
+    max_disagreement : float or None, default=None
+        With an ensemble, stop an imagined rollout at the step where the members' spread
+        (their sd, averaged over the standardised features) exceeds this: the imagined
+        state has left the data. None never stops.
     budget : {"shared", "extra"}, default="extra"
         How imagined windows count against a task's rehearsal quota. ``"extra"`` (the
         default): the originals are exactly replay's (the whole quota) and the imagined
@@ -82,23 +98,6 @@ class Prospective(Strategy):
         ``ignores_angle``): a model that ignores the angle imagines samples that do not
         follow the predictor's errors, so that task rehearses replay's originals
         instead. ``"always"`` (the paper's setting) imagines with every task's ``g_t``.
-    n_dynamics : int, default=1
-        Dynamics models per task: with more than one, ``g_t`` is an ensemble
-        (:class:`skprospective.nn.DynamicsEnsemble`, members trained from different
-        initialisations on the same transitions) that imagines with the members' mean.
-    dynamics_rollout : int, default=1
-        Steps of ``g_t``'s training loss: 1 is the paper's one-step loss; ``R > 1`` unrolls
-        ``g_t`` on the recorded angles for R steps and penalises every predicted sample
-        (:class:`skprospective.nn.Rollout`), so that rollouts over the ``horizon`` it
-        is used at drift less. Needs ``dynamics_history=1``.
-    max_disagreement : float or None, default=None
-        With an ensemble, stop an imagined rollout at the step where the members' spread
-        (their sd, averaged over the standardised features) exceeds this: the imagined
-        state has left the data. None never stops.
-    coupling : coupling or None
-        (See above.) A coupling that has a ``fit(X, y, sequence)`` method and is not
-        fitted yet (e.g. :class:`skprospective.simulation.StructuredCoupling`) is fitted
-        on every task's recorded training part, one copy per task.
 
     Attributes
     ----------
@@ -428,8 +427,8 @@ class MatchedNoise(Prospective):
     Parameters
     ----------
     dynamics_hidden, dynamics_epochs, dynamics_lr, imagined_fraction, horizon, coupling, \
-dynamics_history
-        As for :class:`Prospective`.
+dynamics_history, n_dynamics, dynamics_rollout, max_disagreement, budget, imagine_if
+        As for :class:`Prospective` (the control is composed as prospective rehearsal is).
 
     Attributes
     ----------

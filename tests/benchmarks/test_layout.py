@@ -9,8 +9,8 @@ import pytest
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 FOLDERS = sorted(p for p in BENCHMARKS.iterdir() if p.is_dir() and not p.name.startswith((".", "_")))
 #: Files beside the results that are not results: the folder's own notes, the strategy
-#: benchmark's cross-run summary and rerun script, figures.
-OTHER = {"README.md", "summary.md", "rerun_all.sh"}
+#: benchmark's cross-run summary and rerun script, the reproduction's report, figures.
+OTHER = {"README.md", "summary.md", "rerun_all.sh", "report.md"}
 
 
 def test_there_are_benchmark_folders():

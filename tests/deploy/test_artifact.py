@@ -47,9 +47,11 @@ def opencap():
 
 
 def fit_opencap(opencap, n_per_task=300, **params):
+    """Three OpenCap tasks learned in order, one epoch each. No mode recogniser: an
+    artifact does not hold one (yet), and it does not change the heads."""
     X, y, task, sequence = opencap
     est = TaskIncrementalRegressor(**{**TaskIncrementalRegressor._get_test_params(),
-                                      "max_epochs": 1, **params})
+                                      "max_epochs": 1, "recognizer": None, **params})
     for label in TASKS:
         rows = np.flatnonzero(task == label)[:n_per_task]
         est.partial_fit(X.iloc[rows], y[rows], task=label, sequence=sequence[rows])

@@ -2,7 +2,8 @@
 windows compactly (distinct sample rows plus indices) and restores them bit for bit.
 
 ``data/model_v1.skp`` was written by ``save_model`` of format 1 (every rehearsal window
-stored whole), before the compact format, with::
+stored whole), by the code of commit 68b4e16 (before the compact format and before the
+current defaults), with ``tests/helpers.py`` of that commit::
 
     bunch = make_gait_tasks(n_tasks=3, n_samples=240, random_state=0)
     X = bunch.data.iloc[:, :4]; y = bunch.target (ravelled); task, seq = bunch.task, bunch.sequence

@@ -259,9 +259,9 @@ def test_closed_loop_section_verdicts_and_rendering(tmp_path):
 
 
 def test_missing_closed_loop_study_is_skipped(monkeypatch):
-    from skprospective import simulation
+    from skprospective import evaluation
 
-    monkeypatch.delattr(simulation, "closed_loop_study", raising=False)
+    monkeypatch.delattr(evaluation, "closed_loop_study", raising=False)
     [section] = _closed_loop(None, _make_config("quick", 3, None))
     assert section.status == "skipped" and "closed_loop_study" in section.reason
 

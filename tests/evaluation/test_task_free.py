@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from skprospective import TaskIncrementalRegressor
-from skprospective.evaluation import (mode_metrics, stitch_stream, task_free_evaluation,
-                                      task_stream)
+from skprospective.evaluation import mode_metrics, stitch_stream, task_free_evaluation, task_stream
 
 
 def test_metrics_of_a_hand_made_sequence():

@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sklearn.exceptions import NotFittedError
 
-from skprospective.simulation import KinematicCoupling, StructuredCoupling, angle_sensitivity
 from skprospective.evaluation._closed_loop import device_channels
+from skprospective.simulation import KinematicCoupling, StructuredCoupling, angle_sensitivity
 
 from .helpers import arrays
 

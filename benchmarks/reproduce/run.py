@@ -1,10 +1,14 @@
-"""Estimate the wall time of ``skprospective reproduce --full`` from a quick report.
+"""The recorded ``skprospective reproduce`` runs: estimate ``--full``'s cost from a quick run.
+
+The runs themselves are ``skprospective reproduce --quick --out benchmarks/reproduce/quick``
+(what ``scripts/main.sh`` runs) and ``skprospective reproduce --full --data-dir
+../shared/datasets``; this script estimates the wall time of the second from the first.
 
 Reads a quick run's ``results.json`` (its per-run CPU seconds) and the sizes of every
 dataset in ``--data-dir``, and prints the estimate the report's provenance gives, now with
 every dataset included (a quick run without ``--data-dir`` cannot size them)::
 
-    python benchmarks/reproduce/estimate_full.py quick/results.json \\
+    python benchmarks/reproduce/run.py quick/results.json \\
         --data-dir ../shared/datasets --jobs 2
 """
 
@@ -16,12 +20,12 @@ from skprospective.evaluation import ReproduceResult
 from skprospective.evaluation._reproduce import _estimate_full, _load_datasets, _make_config
 
 
-def main():
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", help="results.json of a quick run (or its folder)")
     parser.add_argument("--data-dir", required=True, help="folder of the shared datasets")
     parser.add_argument("--jobs", type=int, default=2, help="parallel runs of --full")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     quick = ReproduceResult.load(args.results)
     config = _make_config("quick", len(quick.config["seeds"]), {
         k: quick.config[k] for k in ("max_epochs", "dynamics_epochs", "step")})
