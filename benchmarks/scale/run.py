@@ -62,9 +62,9 @@ def _training_process(n_threads):
     return subprocess.Popen([sys.executable, "-c", code])
 
 
-def measure_threads(stream, bar):
+def measure_threads(stream, bar, settings=("auto", 2, None)):
     rows = []
-    for n_threads in ("auto", 2, None):
+    for n_threads in settings:
         label = {"auto": "auto (1)", 2: "2",
                  None: f"None (torch default, {torch.get_num_threads()})"}[n_threads]
         idle = one_training(n_threads, stream)
@@ -172,7 +172,8 @@ def render(results):
              "idle machine.", "",
              "## Training beside another busy process (2 cores)", "",
              f"One training: replay, 2 bundled OpenCap tasks (squat, sit-to-stand), "
-             f"{TRAIN_EPOCHS} epochs per task without early stopping, defaults otherwise.", "",
+             f"{results.get('train_epochs', TRAIN_EPOCHS)} epochs per task without early "
+             "stopping, defaults otherwise.", "",
              "| n_threads | idle (s) | beside a busy loop (s) | ratio | beside a 2nd training (s) "
              "| ratio |", "|---|---|---|---|---|---|"]
     for row in results["threads"]:
@@ -210,20 +211,29 @@ def render(results):
 
 
 def main(argv=None):
+    global TRAIN_EPOCHS
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
     parser.add_argument("--grid-epochs", type=int, default=5,
                         help="epochs per task in the grid measurement (default 5)")
+    parser.add_argument("--train-epochs", type=int, default=TRAIN_EPOCHS,
+                        help=f"epochs per task of the thread measurement (default {TRAIN_EPOCHS})")
+    parser.add_argument("--threads", default="auto,2,None",
+                        help="n_threads settings to time, comma-separated (default auto,2,None; "
+                             "None is torch's own default, the core count)")
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite results.md from results.json")
     args = parser.parse_args(argv)
+    TRAIN_EPOCHS = args.train_epochs
+    settings = [None if t == "None" else t if t == "auto" else int(t)
+                for t in args.threads.split(",")]
     args.out.mkdir(parents=True, exist_ok=True)
     if args.report_only:
         results = json.loads((args.out / "results.json").read_text())
     else:
         stream = training_stream()
-        with tqdm(total=12, desc="scale benchmark", unit="step") as bar:
-            threads = measure_threads(stream, bar)
+        with tqdm(total=3 * len(settings) + 4, desc="scale benchmark", unit="step") as bar:
+            threads = measure_threads(stream, bar, settings)
             grid = measure_grid(args.grid_epochs, bar)
             start = time.perf_counter()
             default_cell = run_grid(grid_estimators(30), {"opencap": opencap_task_stream()[0]},
@@ -233,7 +243,7 @@ def main(argv=None):
         results = {
             "revision": code_revision(), "date": time.strftime("%Y-%m-%d"),
             "machine": f"{os.cpu_count()} cores, {platform.processor() or platform.machine()}",
-            "threads": threads, "grid": grid,
+            "threads": threads, "train_epochs": TRAIN_EPOCHS, "grid": grid,
             "paper_estimate": paper_estimate(per_cell_default, grid["data_mb_per_cell"]),
             "default_cells_ok": bool((default_cell["status"] == "ok").all()),
         }
