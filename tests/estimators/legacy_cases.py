@@ -20,6 +20,8 @@ BASE = dict(window=8, max_epochs=2, batch_size=64, validation_fraction=0.2, pati
             rehearsal_size=3000, rehearsal_pool="validation", optimizer="adam", lr=1e-3,
             head_hidden=32, random_state=0)
 DYNAMICS = {"dynamics_epochs": 2}
+#: The rehearsal composition of f01fbae (since then the defaults are "extra"/"responds").
+PAPER = {"budget": "shared", "imagine_if": "always"}
 
 
 def _gait():
@@ -35,19 +37,21 @@ def _cases():
 
     cases = {}
     for name in ("none", "replay", "ewc", "si", "gem", "pnn", "noise"):
+        params = {"budget": "shared"} if name == "noise" else None
         cases[f"incremental_{name}"] = ("incremental", TaskIncrementalRegressor(
-            strategy=name, **BASE))
+            strategy=name, strategy_params=params, **BASE))
     for name in ("prospective", "matched_noise"):
         cases[f"incremental_{name}"] = ("incremental", TaskIncrementalRegressor(
-            strategy=name, strategy_params=dict(DYNAMICS), **BASE))
+            strategy=name, strategy_params={**DYNAMICS, **PAPER}, **BASE))
     cases["incremental_prospective_h3"] = ("incremental", TaskIncrementalRegressor(
-        strategy="prospective", strategy_params={**DYNAMICS, "horizon": 3,
+        strategy="prospective", strategy_params={**DYNAMICS, **PAPER, "horizon": 3,
                                                  "dynamics_history": 2}, **BASE))
     cases["prospective_regressor"] = ("incremental", ProspectiveRehearsalRegressor(
-        dynamics_epochs=2, horizon=2, imagined_fraction=0.3, **{**BASE, "random_state": 1}))
+        dynamics_epochs=2, horizon=2, imagined_fraction=0.3, **PAPER,
+        **{**BASE, "random_state": 1}))
     cases["joint_replay"] = ("joint", TaskIncrementalRegressor(strategy="replay", **BASE))
     cases["joint_prospective"] = ("joint", ProspectiveRehearsalRegressor(
-        dynamics_epochs=2, **BASE))
+        dynamics_epochs=2, **PAPER, **BASE))
     cases["shared_head_replay"] = ("incremental", TaskIncrementalRegressor(
         strategy="replay", head="shared", **BASE))
     cases["pool_all_replay"] = ("incremental", TaskIncrementalRegressor(
@@ -75,7 +79,7 @@ def _kinematic_case():
                          resample_to=50)
     coupling = KinematicCoupling(gait)
     est = TaskIncrementalRegressor(strategy="prospective", strategy_params={
-        **DYNAMICS, "coupling": coupling, "horizon": 4}, **BASE)
+        **DYNAMICS, **PAPER, "coupling": coupling, "horizon": 4}, **BASE)
     X = gait.data.to_numpy()
     y = np.asarray(gait.target, dtype=float).ravel()
     task, sequence = np.asarray(gait.task), np.asarray(gait.sequence)

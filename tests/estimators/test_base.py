@@ -48,8 +48,8 @@ def test_shared_head_variant_has_one_head(gait):
     np.testing.assert_allclose(est.predict(X), est.predict(X, task=est.tasks_[1]))
 
 
-@pytest.mark.parametrize("strategy", [Replay(), fast_strategy(Prospective)],
-                         ids=["replay", "prospective"])
+@pytest.mark.parametrize("strategy", [Replay(), fast_strategy(Prospective, budget="shared")],
+                         ids=["replay", "prospective_shared"])
 def test_rehearsal_never_exceeds_its_bound(gait, strategy):
     est = incremental(strategy=strategy, rehearsal_size=90)
     for n in (1, 2, 3):
@@ -58,6 +58,18 @@ def test_rehearsal_never_exceeds_its_bound(gait, strategy):
         assert sum(sizes.values()) <= 90
         assert len(set(sizes.values())) == 1  # task-balanced
     assert sum(len(v[0]) for v in est.rehearsal_samples_.values()) == 90
+
+
+def test_extra_budget_adds_the_imagined_share_on_top_of_replay(gait):
+    est = incremental(strategy=fast_strategy(Prospective, budget="extra",
+                                             imagine_if="always", imagined_fraction=0.5),
+                      rehearsal_size=90)
+    learn(est, gait, n_tasks=1)
+    replay = incremental(strategy=Replay(), rehearsal_size=90)
+    learn(replay, gait, n_tasks=1)
+    [(windows, _)] = est.rehearsal_samples_.values()
+    [(originals, _)] = replay.rehearsal_samples_.values()
+    assert len(originals) == 90 and len(windows) == 90 + 45
 
 
 def test_a_rehearsal_budget_below_the_number_of_tasks_warns(gait):

@@ -18,7 +18,7 @@ from tests.helpers import learn, prospective
 BASE = [n for n in inspect.signature(_BaseTaskIncremental.__init__).parameters if n != "self"]
 OWN = list(Prospective().get_params())
 NON_DEFAULT_BASE = {"backbone": "mlp", "head": "shared", "window": 5, "max_epochs": 4,
-                    "rehearsal_pool": "all", "lr": 0.01, "random_state": 3}
+                    "rehearsal_pool": "validation", "lr": 0.01, "random_state": 3}
 NON_DEFAULT_OWN = {"dynamics_hidden": 8, "dynamics_epochs": 3, "imagined_fraction": 0.25,
                    "horizon": 3, "dynamics_history": 2}
 

@@ -12,8 +12,11 @@ from tests.helpers import fast_strategy, incremental, learn
 @pytest.mark.parametrize("size", [30, 90, 3000])
 def test_noise_adds_exactly_as_many_samples_as_prospective(gait, size):
     counts = {}
-    for strategy, obj in [("noise", GaussianNoiseRehearsal()),
-                          ("prospective", fast_strategy(Prospective)), ("replay", Replay())]:
+    # The paper's same-size composition ("shared"); "extra" adds the same share on top.
+    for strategy, obj in [("noise", GaussianNoiseRehearsal(budget="shared")),
+                          ("prospective", fast_strategy(Prospective, budget="shared",
+                                                        imagine_if="always")),
+                          ("replay", Replay())]:
         est = incremental(strategy=obj, rehearsal_size=size)
         counts[strategy] = []
         for n in (1, 2, 3):

@@ -43,8 +43,13 @@ class Recorded:
         return x_next
 
 
+#: The paper's composition of the rehearsal (the defaults add imagined windows on top of
+#: replay's, and only from a g that responds to the angle).
+PAPER = {"budget": "shared", "imagine_if": "always"}
+
+
 def fit(X, y, sequence, task, **params):
-    est = prospective(backbone_params=SMALL_TCN, **params)
+    est = prospective(backbone_params=SMALL_TCN, **{**PAPER, **params})
     for label in ("a", "b"):
         rows = task == label
         est.partial_fit(X[rows], y[rows], task=label, sequence=sequence[rows])
@@ -125,7 +130,7 @@ def test_learned_g_rolls_on_its_own_samples_for_longer_horizons():
 def test_matched_noise_perturbs_only_the_imagined_samples_by_their_size():
     X, y, sequence, task = coded_recording()
     model = fit(X, y, sequence, task, horizon=2)
-    noise = incremental(strategy=fast_strategy(MatchedNoise, horizon=2),
+    noise = incremental(strategy=fast_strategy(MatchedNoise, horizon=2, **PAPER),
                         backbone_params=SMALL_TCN)
     for label in ("a", "b"):
         rows = task == label
@@ -225,7 +230,7 @@ def test_regressor_parameters_are_validated_and_imagination_is_gone():
 def test_a_loaded_long_horizon_model_keeps_learning():
     X, y, sequence, task = coded_recording()
     first = task == "a"
-    est = prospective(backbone_params=SMALL_TCN, horizon=3)
+    est = prospective(backbone_params=SMALL_TCN, horizon=3, **PAPER)
     est.partial_fit(X[first], y[first], task="a", sequence=sequence[first])
     path = os.path.join(tempfile.mkdtemp(), "model.pt")
     save_model(est, path)
@@ -242,13 +247,13 @@ def test_a_loaded_long_horizon_model_keeps_learning():
 
 def test_prospective_and_replay_rehearse_the_same_number_of_samples(gait):
     rep = learn(incremental(strategy=Replay()), gait)
-    pro = learn(prospective(), gait)
+    pro = learn(prospective(**PAPER), gait)
     for label in rep.tasks_:
         assert len(rep.rehearsal_samples_[label][0]) == len(pro.rehearsal_samples_[label][0])
 
 
 def test_prospective_samples_are_imagined_not_copies(gait):
-    est = learn(prospective(), gait)
+    est = learn(prospective(**PAPER), gait)
     for i, label in enumerate(est.tasks_):
         windows, targets = est.rehearsal_samples_[label]
         half = len(windows) // 2
@@ -274,7 +279,7 @@ def test_imagined_samples_are_rebuilt_with_the_current_model(gait):
 
 
 def test_prospective_rehearses_from_the_whole_task_when_asked(gait):
-    est = learn(prospective(rehearsal_pool="all"), gait)
+    est = learn(prospective(rehearsal_pool="all", **PAPER), gait)
     for label in est.tasks_:
         assert est.buffer_.offered[label] == int((gait[2] == label).sum())
         windows, _ = est.rehearsal_samples_[label]
