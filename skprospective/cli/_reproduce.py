@@ -6,6 +6,8 @@ import shlex
 import sys
 from pathlib import Path
 
+from ._stream import _positive_int
+
 _DESCRIPTION = """\
 Test every claim of Dey et al. (TMLR 2025) on real gait data, over seeds, and write a
 self-contained report (report.html, report.md, figures/, results.json) into --out.
@@ -18,16 +20,6 @@ def _fail(message):
     """A command-line error: one line on stderr, exit code 2, no traceback."""
     print(f"skprospective: error: {message}", file=sys.stderr)
     raise SystemExit(2)
-
-
-def _positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
 
 
 def register(subparsers):
