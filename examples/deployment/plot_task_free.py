@@ -65,3 +65,20 @@ ax_y.set_ylabel("joint angle (deg)")
 ax_y.legend(loc="upper left", fontsize=8)
 fig.suptitle("Task-free prediction: grey lines mark the head switches")
 plt.show()
+
+# %%
+# On the device the streaming predictor does the same, one sample at a time: every head
+# and the recogniser on the current window, then the switcher's decision (the same
+# threshold and dwell). Its commands are the batch decisions' predictions, and each CAN
+# frame it sends carries ``predictor.mode`` and ``predictor.confidence``.
+from skprospective.deploy import StreamingPredictor  # noqa: E402
+
+device = StreamingPredictor(est, task="auto",
+                            switcher={"sample_rate": rate, "threshold": 0.8, "dwell": 0.1})
+online, online_modes = [], []
+for x in X_s:
+    online.append(device.step(x))
+    online_modes.append(device.mode)
+print(f"streamed modes equal the batch decisions: {online_modes == list(modes)}; largest "
+      f"command difference {np.max(np.abs(np.array(online) - pred)):.1e} deg; last mode "
+      f"{device.mode!r} at confidence {device.confidence:.2f}")

@@ -48,7 +48,13 @@ def register(subparsers):
                     "(skprospective export: ONNX or .pt2), told apart by content")
     io.add_argument("--data", required=True,
                     help="sensor samples: .npy (2-D) or .csv with the model's feature columns")
-    io.add_argument("--task", help="task (locomotion mode) head to use")
+    io.add_argument("--task", help="task (locomotion mode) head to use, or 'auto': the "
+                    "model's mode recogniser chooses (frames carry the mode)")
+    io.add_argument("--mode-dwell", type=float, default=0.1,
+                    help="--task auto: seconds a new mode must stay confident before the "
+                    "switch (default 0.1)")
+    io.add_argument("--mode-threshold", type=float, default=0.8,
+                    help="--task auto: recogniser probability a new mode needs (default 0.8)")
     io.add_argument("--trace", action="store_true",
                     help="deprecated: run a TorchScript-traced module (model files only); "
                     "export an artifact instead")
@@ -97,7 +103,12 @@ def run(args):
     from ..deploy import SafetyLimiter, run_stream
 
     torch.set_num_threads(args.threads)
-    predictor = load_predictor(args.model, args.task, trace=args.trace, threads=args.threads)
+    switcher = None
+    if args.task == "auto":  # decisions over time at the loop's rate, no faster than the joint
+        switcher = {"sample_rate": args.rate, "max_rate": min(args.max_rate),
+                    "dwell": args.mode_dwell, "threshold": args.mode_threshold}
+    predictor = load_predictor(args.model, args.task, trace=args.trace, threads=args.threads,
+                               switcher=switcher)
     samples = read_samples(args.data, predictor)
     limiter = SafetyLimiter(
         args.lower, args.upper, args.max_rate, args.rate, neutral=args.neutral,
@@ -151,7 +162,7 @@ def load_estimator(path):
         raise CommandError(f"--model {error}") from None
 
 
-def load_predictor(path, task=None, *, trace=False, threads=1):
+def load_predictor(path, task=None, *, trace=False, threads=1, switcher=None):
     """A :class:`~skprospective.deploy.StreamingPredictor` for a model file or an artifact.
 
     What ``path`` is comes from its content, not its name: a
@@ -164,9 +175,12 @@ def load_predictor(path, task=None, *, trace=False, threads=1):
     ----------
     path : str or path
     task : str, default=None
-        The task, as text (matched against the labels' text, so ``"1"`` finds ``1``).
+        The task, as text (matched against the labels' text, so ``"1"`` finds ``1``),
+        or ``"auto"``: the model's mode recogniser chooses.
     trace : bool, default=False
     threads : int, default=1
+    switcher : dict, default=None
+        :class:`~skprospective.deploy.ModeSwitcher` arguments for ``task="auto"``.
 
     Returns
     -------
@@ -184,14 +198,15 @@ def load_predictor(path, task=None, *, trace=False, threads=1):
     kind = _kind(path)
     if kind == "model":
         estimator = load_estimator(path)
-        label = resolve_task(estimator, task)
+        label = "auto" if task == "auto" else resolve_task(estimator, task)
         if trace:
             _warn("--trace is deprecated (TorchScript): export an artifact with "
                   "'skprospective export' and stream that instead")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
             try:
-                return StreamingPredictor(estimator, task=label, trace=trace)
+                return StreamingPredictor(estimator, task=label, trace=trace,
+                                          switcher=switcher)
             except ValueError as error:
                 raise CommandError(f"--task: {error}") from None
     if kind not in ("onnx", "pt2", "torchscript"):
@@ -205,7 +220,8 @@ def load_predictor(path, task=None, *, trace=False, threads=1):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         try:  # the messages name the file or the task (labels also match by text)
-            return StreamingPredictor.from_artifact(path, task=task, threads=threads)
+            return StreamingPredictor.from_artifact(path, task=task, threads=threads,
+                                                    switcher=switcher)
         except ValueError as error:
             raise CommandError(str(error)) from None
 

@@ -1,10 +1,12 @@
 """Device artifacts: a fitted estimator's inference graph in one small file (ONNX or torch.export).
 
 An artifact holds only what inference needs: the backbone, the chosen task heads, the
-input and output scaling, and metadata (features, window, tasks, outputs, version, a
-content hash). Its one graph maps raw sensor windows ``(batch, window, n_features)``
-to raw joint angles of every task it holds, ``(batch, n_tasks, n_outputs)``; nothing
-of the training state (rehearsal buffer, strategy, history) is in it.
+input and output scaling, the mode recogniser when there is one, and metadata (features,
+window, tasks, outputs, version, a content hash). Its one graph maps raw sensor windows
+``(batch, window, n_features)`` to raw joint angles of every task it holds, ``(batch,
+n_tasks, n_outputs)``, and, with a recogniser, to the probability of each of those tasks,
+``(batch, n_tasks)``; nothing of the training state (rehearsal buffer, strategy,
+history) is in it.
 """
 
 import contextlib
@@ -33,23 +35,33 @@ ARTIFACT_VERSION = 1
 META_FILE = "skprospective.json"
 #: Prefix of the metadata keys of an ONNX model (``ModelProto.metadata_props``).
 META_PREFIX = "skprospective."
-INPUT_NAME, OUTPUT_NAME = "windows", "angles"
+INPUT_NAME, OUTPUT_NAME, PROBA_NAME = "windows", "angles", "task_proba"
 _SCALING = ("x_mean_", "x_scale_", "y_mean_", "y_scale_")
 
 
 class _AllTasks(nn.Module):
     """Raw windows ``(batch, window, n_features)`` -> raw angles ``(batch, n_tasks, n_outputs)``.
 
-    One backbone pass serves every chosen task. The heads' two layers are stacked so
+    With a ``recognizer`` (the estimator's ``recognizer_``) it also returns the task
+    probabilities ``(batch, n_tasks)``: the recogniser's softmax restricted to the chosen
+    tasks (its logits of those tasks, renormalised), from the same backbone pass when it
+    reads the backbone's features. One backbone pass serves every chosen task. The heads' two layers are stacked so
     that all heads cost one matrix product each (not two small ones per head). With
     progressive columns (PNN) the first ``max(task) + 1`` columns run once, a static
     number, and task ``k``'s head reads column ``k``. Every task's output equals
     ``estimator.inference_module(task)`` on the same windows up to float32 rounding.
     """
 
-    def __init__(self, network, task_indices, scaling):
+    def __init__(self, network, task_indices, scaling, recognizer=None):
         super().__init__()
         network = copy.deepcopy(network).eval().requires_grad_(False)
+        self.recognizer = None
+        self.recognizer_kind = None
+        if recognizer is not None:
+            self.recognizer = copy.deepcopy(recognizer).eval().requires_grad_(False)
+            self.recognizer_kind = recognizer.kind
+            self.register_buffer("recognizer_columns",
+                                 torch.as_tensor([int(i) for i in task_indices]))
         self.backbone = network.backbone
         self.task_aware = bool(network.task_aware_backbone)
         heads = [0 if network.shared_head else int(i) for i in task_indices]
@@ -104,11 +116,18 @@ class _AllTasks(nn.Module):
             y = torch.matmul(h.transpose(0, 1), self.w2).transpose(0, 1) + self.b2
         if self.rows is not None:
             y = y[:, self.rows]
-        return y * self.y_scale + self.y_mean
+        angles = y * self.y_scale + self.y_mean
+        if self.recognizer is None:
+            return angles
+        if self.recognizer_kind == "windows":
+            logits = self.recognizer(x)
+        else:  # "features": a task-free backbone (the estimator never pairs it with PNN)
+            logits = self.recognizer(z)
+        return angles, torch.softmax(logits[:, self.recognizer_columns], dim=1)
 
 
-def export_model(estimator, path, *, tasks=None, format="onnx", sampling_rate=None,
-                 output_names=None, units=None):
+def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto",
+                 sampling_rate=None, output_names=None, units=None):
     """Write a fitted estimator's device artifact: the inference graph and its metadata.
 
     The artifact holds only what inference needs: the backbone, the chosen task heads,
@@ -116,8 +135,11 @@ def export_model(estimator, path, *, tasks=None, format="onnx", sampling_rate=No
     sensor windows, float32 ``windows`` of shape ``(batch, window, n_features)`` (oldest
     row first), and returns raw joint angles, float32 ``angles`` of shape ``(batch,
     n_tasks, n_outputs)``: ``angles[:, k]`` is ``estimator.inference_module(tasks[k])``
-    on the same windows (up to float32 rounding). No training data is in it: keep the
-    :func:`~skprospective.save_model` file to learn on.
+    on the same windows (up to float32 rounding). With the mode recogniser it has a
+    second output, float32 ``task_proba`` of shape ``(batch, n_tasks)``: the
+    recogniser's probabilities of the artifact's tasks (``predict_task_proba``
+    renormalised over them), which task-free streaming (``task="auto"``) routes by. No
+    training data is in it: keep the :func:`~skprospective.save_model` file to learn on.
 
     Load it with :meth:`StreamingPredictor.from_artifact` (or ``skprospective stream
     --model``); on a device an ONNX artifact needs only ``onnxruntime`` (the metadata is
@@ -139,6 +161,10 @@ def export_model(estimator, path, *, tasks=None, format="onnx", sampling_rate=No
         :func:`torch.export.export` and :func:`torch.export.save`, run with torch;
         ``torch.export.load`` may unpickle, so load ``.pt2`` files only from sources
         you trust.
+    recognizer : "auto" or bool, default="auto"
+        Include the mode recogniser (the ``task_proba`` output). ``"auto"``: when the
+        estimator has one and at least two tasks are exported; True: the same, but an
+        error when that is not possible; False: never (a smaller, fixed-task artifact).
     sampling_rate : float, default=None
         Sensor sampling rate in Hz the model was trained at, recorded in the metadata
         (the estimator does not know it; ``None`` records "unknown").
@@ -155,7 +181,9 @@ def export_model(estimator, path, *, tasks=None, format="onnx", sampling_rate=No
         ``skprospective_version``, ``estimator``, ``backbone``, ``window``,
         ``n_features``, ``feature_names`` (``None`` for a model fitted on arrays),
         ``sampling_rate_hz``, ``tasks``, ``shared_head``, ``n_outputs``,
-        ``output_names``, ``units``, ``y_1d``, ``input``, ``output`` and
+        ``output_names``, ``units``, ``y_1d``, ``input``, ``output``, ``recognizer``
+        (its kind, ``"features"`` or ``"windows"``, or None), ``task_proba`` (the second
+        output's description, or None) and
         ``content_sha256`` (SHA-256 of the graph's tensors and the other metadata:
         equal for the ONNX and the ``.pt2`` artifact of the same model and tasks).
 
@@ -183,9 +211,10 @@ def export_model(estimator, path, *, tasks=None, format="onnx", sampling_rate=No
                             f"{type(estimator).__name__} has no {name}.")
     labels = _chosen_tasks(estimator, tasks)
     indices = [list(estimator.tasks_).index(label) for label in labels]
+    chosen = _chosen_recognizer(estimator, recognizer, len(labels))
     module = _AllTasks(estimator.module_, indices,
-                       [getattr(estimator, name) for name in _SCALING]).eval()
-    meta = _metadata(estimator, labels, sampling_rate, output_names, units)
+                       [getattr(estimator, name) for name in _SCALING], chosen).eval()
+    meta = _metadata(estimator, labels, sampling_rate, output_names, units, chosen)
     meta["content_sha256"] = _content_hash(module, meta)
     window, n_features = int(estimator.window), int(estimator.n_features_in_)
     example = torch.zeros(2, window, n_features)  # fresh (not a view): saved as-is by pt2
@@ -202,6 +231,21 @@ def export_model(estimator, path, *, tasks=None, format="onnx", sampling_rate=No
         if os.path.exists(tmp):
             os.remove(tmp)
     return meta
+
+
+def _chosen_recognizer(estimator, recognizer, n_tasks):
+    if recognizer not in ("auto", True, False):
+        raise ValueError(f'recognizer must be "auto", True or False, got {recognizer!r}.')
+    module = getattr(estimator, "recognizer_", None)
+    if recognizer is False or (recognizer == "auto" and (module is None or n_tasks < 2)):
+        return None
+    if module is None:
+        raise ValueError("recognizer=True, but this estimator has no mode recogniser "
+                         "(one task, a shared head or recognizer=None).")
+    if n_tasks < 2:
+        raise ValueError("recognizer=True needs at least two exported tasks to choose "
+                         "between.")
+    return module
 
 
 def _chosen_tasks(estimator, tasks):
@@ -229,7 +273,7 @@ def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _metadata(estimator, labels, sampling_rate, output_names, units):
+def _metadata(estimator, labels, sampling_rate, output_names, units, recognizer=None):
     from .. import __version__
 
     n_outputs = int(estimator.n_outputs_)
@@ -276,6 +320,11 @@ def _metadata(estimator, labels, sampling_rate, output_names, units):
                    "shape": ["batch", len(labels), n_outputs],
                    "meaning": "raw joint angles (training target units); axis 1 follows "
                               "tasks"},
+        "recognizer": None if recognizer is None else str(recognizer.kind),
+        "task_proba": None if recognizer is None else {
+            "name": PROBA_NAME, "dtype": "float32", "shape": ["batch", len(labels)],
+            "meaning": "mode recogniser's probability of each task (axis 1 follows tasks; "
+                       "rows sum to 1)"},
     }
 
 
@@ -322,7 +371,8 @@ def _write_onnx(module, example, path, meta):
     with torch.no_grad(), _quiet_export():
         program = torch.onnx.export(
             module, (example,), None, dynamo=True, verbose=False, external_data=False,
-            input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
+            input_names=[INPUT_NAME],
+            output_names=[OUTPUT_NAME] + ([PROBA_NAME] if meta.get("recognizer") else []),
             dynamic_shapes=_dynamic_batch(),
         )
     model = program.model_proto
@@ -337,7 +387,8 @@ def _write_onnx(module, example, path, meta):
         entry = model.metadata_props.add()
         entry.key, entry.value = META_PREFIX + key, json.dumps(value)
     model.doc_string = ("skprospective device artifact: raw sensor windows -> raw joint "
-                        "angles of every task it holds")
+                        "angles of every task it holds"
+                        + (" and their probabilities" if meta.get("recognizer") else ""))
     onnx.checker.check_model(model)
     onnx.save(model, path)
 

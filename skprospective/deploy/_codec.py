@@ -9,6 +9,9 @@ import numpy as np
 DEFAULT_DBC = Path(__file__).with_name("joint_command.dbc")
 """Path of the DBC shipped with the package (message ``JointPositionCommand``, id 0x200)."""
 
+#: The signals that carry the locomotion mode (all four, or the codec ignores the mode).
+MODE_SIGNALS = ("ModeValid", "ModeAuto", "ActiveMode", "ModeConfidence")
+
 
 def _crc8_table(poly):
     table = []
@@ -66,6 +69,12 @@ class DecodedCommand:
     joint_valid : ndarray of shape (n_signals,), dtype=bool
         Per command signal, whether its valid flag is set (True for a signal
         without a flag in the DBC).
+    mode : int or None, default=None
+        Index of the task head in command (``ActiveMode``), None when the frame says
+        there is none (``ModeValid`` 0) or the DBC has no mode signals.
+    confidence : float or None, default=None
+        The mode recogniser's probability of ``mode`` (``ModeConfidence``), None when
+        the mode was set by hand (``ModeAuto`` 0) or there is no mode.
     """
 
     values: np.ndarray
@@ -73,6 +82,8 @@ class DecodedCommand:
     checksum_ok: bool
     signals: dict
     joint_valid: np.ndarray
+    mode: int | None = None
+    confidence: float | None = None
 
 
 class JointCommandCodec:
@@ -111,6 +122,15 @@ class JointCommandCodec:
         the DBC has one (the default DBC: ``KneeValid``, ``AnkleValid``);
         ``None`` uses no flags.
 
+    Notes
+    -----
+    The locomotion mode travels in four signals when the message has all of them
+    (the default DBC does): ``ActiveMode`` (index of the task head in command),
+    ``ModeConfidence`` (the recogniser's probability of it), ``ModeValid`` (1 when
+    ``ActiveMode`` means something) and ``ModeAuto`` (1 when the recogniser chose it).
+    :meth:`encode` fills them from its ``mode`` and ``confidence`` arguments; a
+    message without them ignores both (:attr:`has_mode` is False).
+
     Attributes
     ----------
     message : cantools.database.can.Message
@@ -123,6 +143,11 @@ class JointCommandCodec:
         Flag signal of every flagged signal of the message (sent or not).
     counter_modulo : int
         Number of distinct counter values (256 in the default DBC).
+    has_mode : bool
+        Whether the message carries the locomotion mode (see Notes).
+    n_modes : int
+        How many mode indices ``ActiveMode`` can carry (16 in the default DBC; 0
+        without mode signals).
 
     Examples
     --------
@@ -134,6 +159,9 @@ class JointCommandCodec:
     (array([12.34]), 7, True)
     >>> decoded.signals["AnkleValid"], decoded.signals["KneeValid"]  # the knee is not commanded
     (1, 0)
+    >>> decoded = codec.decode(codec.encode([5.0], mode=2, confidence=0.94))
+    >>> decoded.mode, decoded.confidence  # head 2, chosen by the recogniser at p = 0.94
+    (2, 0.94)
     """
 
     def __init__(self, dbc=None, message="JointPositionCommand", signals=None, *,
@@ -142,7 +170,10 @@ class JointCommandCodec:
         self.message = db.get_message_by_name(message)
         by_name = {s.name: s for s in self.message.signals}
         self.valid_flags = _valid_flags(valid_flags, by_name)
+        self.has_mode = all(name in by_name for name in MODE_SIGNALS)
         special = {counter, checksum} - {None}
+        if self.has_mode:
+            special |= set(MODE_SIGNALS)
         for name in special | set(signals or ()) | set(constants or {}):
             if name not in by_name:
                 raise ValueError(f"Signal {name!r} is not in message {message!r}; "
@@ -174,6 +205,12 @@ class JointCommandCodec:
             top = sig.maximum if sig.maximum is not None else 2 ** sig.length - 1
             self.counter_modulo = int(top) + 1
         self._checksum_byte = None if checksum is None else self._find_checksum_byte(by_name)
+        self.n_modes = 0
+        if self.has_mode:
+            sig = by_name["ActiveMode"]
+            top = sig.maximum if sig.maximum is not None else 2 ** sig.length - 1
+            self.n_modes = int(top) + 1
+            self._confidence_scale = float(by_name["ModeConfidence"].scale)
 
     def _find_checksum_byte(self, by_name):
         sig = by_name[self.checksum]
@@ -193,7 +230,7 @@ class JointCommandCodec:
         i = self._checksum_byte
         return crc8_sae_j1850(data[:i] + data[i + 1:])
 
-    def encode(self, values, counter=0):
+    def encode(self, values, counter=0, *, mode=None, confidence=None):
         """Payload bytes for one command.
 
         Parameters
@@ -202,6 +239,12 @@ class JointCommandCodec:
             Command per signal, in physical units.
         counter : int, default=0
             Rolling counter value (taken modulo ``counter_modulo``).
+        mode : int or None, default=None
+            Index of the task head in command (None: ``ModeValid`` 0). Ignored when
+            the message has no mode signals.
+        confidence : float or None, default=None
+            The recogniser's probability of ``mode``, clipped to [0, 1] and rounded to
+            the signal's resolution (None: the mode was set by hand, ``ModeAuto`` 0).
 
         Returns
         -------
@@ -227,12 +270,28 @@ class JointCommandCodec:
         data.update(zip(self.signals, values.tolist(), strict=True))
         if self.counter is not None:
             data[self.counter] = int(counter) % self.counter_modulo
+        if self.has_mode:
+            data.update(self._mode_signals(mode, confidence))
         if self.checksum is None:
             return self.message.encode(data, strict=True)
         data[self.checksum] = 0
         payload = bytearray(self.message.encode(data, strict=True))
         payload[self._checksum_byte] = self._crc(payload)
         return bytes(payload)
+
+    def _mode_signals(self, mode, confidence):
+        if mode is None:
+            return {"ModeValid": 0, "ModeAuto": 0, "ActiveMode": 0, "ModeConfidence": 0.0}
+        mode = int(mode)
+        if not 0 <= mode < self.n_modes:
+            raise ValueError(f"Mode index {mode} does not fit the DBC's ActiveMode "
+                             f"(0..{self.n_modes - 1}).")
+        if confidence is None or not np.isfinite(confidence):
+            return {"ModeValid": 1, "ModeAuto": 0, "ActiveMode": mode, "ModeConfidence": 0.0}
+        steps = round(min(max(float(confidence), 0.0), 1.0) / self._confidence_scale)
+        # On the signal's grid and never above its maximum of 1 (strict encoding).
+        value = min(steps * self._confidence_scale, 1.0)
+        return {"ModeValid": 1, "ModeAuto": 1, "ActiveMode": mode, "ModeConfidence": value}
 
     def decode(self, data):
         """Decode one payload and check its checksum.
@@ -252,8 +311,13 @@ class JointCommandCodec:
         ok = True if self.checksum is None else self._crc(data) == data[self._checksum_byte]
         joint_valid = np.array([int(signals[self.valid_flags[name]]) == 1
                                 if name in self.valid_flags else True for name in self.signals])
+        mode = confidence = None
+        if self.has_mode and int(signals["ModeValid"]) == 1:
+            mode = int(signals["ActiveMode"])
+            if int(signals["ModeAuto"]) == 1:
+                confidence = round(float(signals["ModeConfidence"]), 3)
         return DecodedCommand(values=values, counter=counter, checksum_ok=ok, signals=signals,
-                              joint_valid=joint_valid)
+                              joint_valid=joint_valid, mode=mode, confidence=confidence)
 
 
 def _valid_flags(spec, by_name):

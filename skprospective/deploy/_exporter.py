@@ -133,13 +133,19 @@ class CANExporter:
         """Counter value the next frame will carry."""
         return self._counter % self.codec.counter_modulo
 
-    def send(self, values):
+    def send(self, values, *, mode=None, confidence=None):
         """Encode and send one command.
 
         Parameters
         ----------
         values : float or array-like of shape (n_signals,)
             Safe (already limited) command per signal.
+        mode : int or None, default=None
+            Index of the task head in command (``StreamingPredictor.mode_index``).
+        confidence : float or None, default=None
+            The recogniser's probability of it (``StreamingPredictor.confidence``;
+            None when the mode was set by hand). Both are ignored by a DBC without
+            mode signals (:attr:`JointCommandCodec.has_mode`).
 
         Returns
         -------
@@ -150,7 +156,7 @@ class CANExporter:
         msg = can.Message(
             arbitration_id=self.codec.message.frame_id,
             is_extended_id=self.codec.message.is_extended_frame,
-            data=self.codec.encode(values, self.counter),
+            data=self.codec.encode(values, self.counter, mode=mode, confidence=confidence),
             timestamp=time.time(),
         )
         try:

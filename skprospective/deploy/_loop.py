@@ -42,6 +42,8 @@ class StreamReport:
         :meth:`ExporterReport.as_dict` (bus errors, send timeouts...).
     interrupted : bool
         The run was stopped with Ctrl-C.
+    mode_switches : int
+        Head switches the predictor's mode switcher made (task-free streaming).
     """
 
     rate_hz: float
@@ -61,6 +63,7 @@ class StreamReport:
     limiter: dict = field(default_factory=dict)
     exporter: dict = field(default_factory=dict)
     interrupted: bool = False
+    mode_switches: int = 0
 
     def as_dict(self):
         """Plain, JSON-serialisable ``dict``.
@@ -88,6 +91,8 @@ class StreamReport:
             f"bus errors         {exp.get('bus_errors', 0)}, send timeouts "
             f"{exp.get('send_timeouts', 0)}, log errors {exp.get('log_errors', 0)}",
         ]
+        if self.mode_switches:
+            lines.append(f"mode switches      {self.mode_switches}")
         return "\n".join(lines)
 
 
@@ -144,7 +149,9 @@ def run_stream(predictor, limiter, exporter, samples, rate_hz, *, tasks=None, du
     move the joint faster than ``max_rate`` in real time.
 
     When the run ends no more frames are sent; the device must treat the
-    silence as a timeout (the rolling counter and its own watchdog).
+    silence as a timeout (the rolling counter and its own watchdog). Every frame
+    carries the predictor's mode (its ``mode_index`` and ``confidence``, for a
+    predictor with more than one task) where the DBC has mode signals.
 
     Parameters
     ----------
@@ -231,7 +238,8 @@ def run_stream(predictor, limiter, exporter, samples, rate_hz, *, tasks=None, du
                 predictor.set_task(tasks[i])
             prediction = None if x is None else predictor.step(x)
             command = limiter.limit(prediction, now=wake)
-            sent = exporter.send(command)
+            sent = exporter.send(command, mode=_mode_index(predictor),
+                                 confidence=getattr(predictor, "confidence", None))
             done = clock()
             releases[ticks], wakes[ticks], dones[ticks], sent_flags[ticks] = (
                 release, wake, done, sent)
@@ -245,12 +253,21 @@ def run_stream(predictor, limiter, exporter, samples, rate_hz, *, tasks=None, du
     finally:
         if disable_gc and gc_was_enabled:
             gc.enable()
+    switcher = getattr(predictor, "switcher", None) if getattr(predictor, "auto", False) else None
     return _report(rate_hz, releases[:ticks], wakes[:ticks], dones[:ticks],
-                   sent_flags[:ticks], misses, skipped, limiter, exporter, interrupted)
+                   sent_flags[:ticks], misses, skipped, limiter, exporter, interrupted,
+                   0 if switcher is None else switcher.n_switches)
+
+
+def _mode_index(predictor):
+    """The head in command as the frame's ``ActiveMode``; None for a single-task model."""
+    if len(getattr(predictor, "tasks_", ())) < 2:
+        return None
+    return getattr(predictor, "mode_index", None)
 
 
 def _report(rate_hz, releases, wakes, dones, sent, misses, skipped, limiter, exporter,
-            interrupted):
+            interrupted, mode_switches=0):
     ms = 1e3
     latency = (dones - wakes) * ms
     lateness = (wakes - releases) * ms
@@ -277,4 +294,5 @@ def _report(rate_hz, releases, wakes, dones, sent, misses, skipped, limiter, exp
         limiter=limiter.report().as_dict(),
         exporter=exporter.report().as_dict(),
         interrupted=interrupted,
+        mode_switches=int(mode_switches),
     )

@@ -31,9 +31,10 @@ class ModeSwitcher:
     dwell : float, default=0.1
         Seconds the new mode must stay above ``threshold`` before the switch; 0 switches
         on the first confident sample.
-    max_rate : float or None, default=None
+    max_rate : float, array-like of shape (n_outputs,) or None, default=None
         Largest change per second the switch may add to the command, in the angle's
-        units (e.g. the limiter's ``max_rate``); None switches the head at once.
+        units (e.g. the limiter's ``max_rate``, per joint); None switches the head at
+        once.
     initial : label or None, default=None
         The mode before the first sample; None takes the first sample's most likely mode.
 
@@ -64,7 +65,7 @@ class ModeSwitcher:
             raise ValueError(f"threshold must be in (0, 1], got {threshold}.")
         if not dwell >= 0:
             raise ValueError(f"dwell must be >= 0 seconds, got {dwell}.")
-        if max_rate is not None and not max_rate > 0:
+        if max_rate is not None and not np.all(np.asarray(max_rate) > 0):
             raise ValueError(f"max_rate must be positive or None, got {max_rate}.")
         if initial is not None and initial not in self.labels:
             raise ValueError(f"initial mode {initial!r} is not one of {self.labels}.")
@@ -75,6 +76,9 @@ class ModeSwitcher:
         self.initial = initial
         # The sample that completes the dwell time switches (at least that one sample).
         self.dwell_samples = max(1, math.ceil(self.dwell * self.sample_rate - 1e-9))
+        self._shape = (len(self.labels),)
+        self._max_step = None if max_rate is None else (
+            np.asarray(max_rate, dtype=np.float64) / self.sample_rate)
         self.reset()
 
     def reset(self):
@@ -88,7 +92,7 @@ class ModeSwitcher:
         self.n_switches = 0
         self._candidate = None
         self._count = 0
-        self._offset = None
+        self._offset = None  # the switch offset, only while it is non-zero
         self._switched = False
         return self
 
@@ -105,20 +109,24 @@ class ModeSwitcher:
         mode : label
             The active mode after this sample.
         """
+        # Called once per control tick: plain Python floats, no temporary arrays.
         self._switched = False
-        proba = np.asarray(proba, dtype=float).ravel()
-        if proba.shape != (len(self.labels),):
-            raise ValueError(f"Expected {len(self.labels)} probabilities, got shape "
-                             f"{proba.shape}.")
-        if not np.all(np.isfinite(proba)):
+        proba = np.asarray(proba)
+        if proba.shape != self._shape:
+            proba = proba.ravel()
+            if proba.shape != self._shape:
+                raise ValueError(f"Expected {len(self.labels)} probabilities, got shape "
+                                 f"{proba.shape}.")
+        values = proba.tolist()
+        if not math.isfinite(math.fsum(values)):
             self._candidate, self._count = None, 0  # no evidence: hold the mode
             return self.mode
-        best = int(np.argmax(proba))
-        label = self.labels[best]
+        top = max(values)
+        label = self.labels[values.index(top)]  # the first of equal maxima, as argmax
         if self.mode is None:
             self.mode = label
             return self.mode
-        if label == self.mode or proba[best] < self.threshold:
+        if label == self.mode or top < self.threshold:
             self._candidate, self._count = None, 0
             return self.mode
         self._count = self._count + 1 if label == self._candidate else 1
@@ -129,6 +137,11 @@ class ModeSwitcher:
             self.n_switches += 1
             self._switched = True
         return self.mode
+
+    @property
+    def mode_index(self):
+        """Position of :attr:`mode` in ``labels`` (None before the first sample)."""
+        return None if self.mode is None else self.labels.index(self.mode)
 
     def step(self, proba, head_outputs):
         """Update the mode and return the command: the active head, the switch smoothed.
@@ -145,24 +158,29 @@ class ModeSwitcher:
         mode : label
             The active mode.
         command : ndarray of shape (n_outputs,)
-            The active head's output plus what is left of the switch offset.
+            The active head's output plus what is left of the switch offset (a new
+            float64 array).
         """
-        outputs = np.asarray(head_outputs, dtype=float)
-        outputs = outputs.reshape(len(self.labels), -1)
+        outputs = np.asarray(head_outputs)
+        if outputs.ndim == 1:
+            outputs = outputs[:, None]
         before = self.mode
         mode = self.update(proba)
-        current = outputs[self.labels.index(mode)]
-        if self._offset is None:
-            self._offset = np.zeros_like(current)
+        current = outputs[self.labels.index(mode)].astype(np.float64)
         if self._switched and before is not None and self.max_rate is not None:
             # Start from where the command was: the old head plus the old offset.
-            self._offset = outputs[self.labels.index(before)] + self._offset - current
+            offset = outputs[self.labels.index(before)] - current
+            self._offset = offset if self._offset is None else offset + self._offset
         elif self._switched:
-            self._offset = np.zeros_like(current)
-        if self.max_rate is not None and np.any(self._offset):
-            step = self.max_rate / self.sample_rate
-            self._offset = np.sign(self._offset) * np.maximum(np.abs(self._offset) - step, 0)
-        return mode, current + self._offset
+            self._offset = None
+        if self._offset is not None:
+            offset = self._offset
+            self._offset = np.sign(offset) * np.maximum(np.abs(offset) - self._max_step, 0)
+            if not self._offset.any():
+                self._offset = None
+            else:
+                current += self._offset
+        return mode, current
 
 
 def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initial=None):

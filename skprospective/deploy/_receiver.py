@@ -28,6 +28,12 @@ class ReceivedCommand:
         Per signal, whether the sender flagged it as commanded (its DBC valid
         flag is 1; True for a signal without a flag). A device acts on a joint
         only if the frame is :attr:`valid` and the joint's flag is set.
+    mode : int or None, default=None
+        Index of the task head in command (None: the frame names none).
+    confidence : float or None, default=None
+        The mode recogniser's probability of ``mode`` (None: set by hand, or no mode).
+    mode_label : object, default=None
+        ``modes[mode]`` when the receiver was given the model's task labels.
     """
 
     values: np.ndarray
@@ -36,6 +42,9 @@ class ReceivedCommand:
     counter_ok: bool
     timestamp: float
     joint_valid: np.ndarray
+    mode: int | None = None
+    confidence: float | None = None
+    mode_label: object = None
 
     @property
     def valid(self):
@@ -62,6 +71,9 @@ class CANReceiver:
         As for :class:`CANExporter`.
     valid_flags : "auto", dict or None, default="auto"
         As for :class:`JointCommandCodec`.
+    modes : sequence or None, default=None
+        The model's task labels in order (an artifact's ``metadata["tasks"]``): each
+        frame's ``mode_label`` is then the label of its ``ActiveMode``.
     **bus_kwargs
         Extra keyword arguments for :class:`can.Bus`.
 
@@ -72,7 +84,7 @@ class CANReceiver:
 
     def __init__(self, dbc=None, message="JointPositionCommand", signals=None, *,
                  channel="skprospective", interface="virtual", bus=None, counter="Counter",
-                 checksum="Checksum", valid_flags="auto", **bus_kwargs):
+                 checksum="Checksum", valid_flags="auto", modes=None, **bus_kwargs):
         self.codec = JointCommandCodec(dbc, message, signals, counter=counter, checksum=checksum,
                                        valid_flags=valid_flags)
         msg = self.codec.message
@@ -81,6 +93,7 @@ class CANReceiver:
         self.bus = can.Bus(channel=channel, interface=interface, **bus_kwargs) if bus is None else bus
         self.bus.set_filters([{"can_id": msg.frame_id, "can_mask": mask,
                                "extended": msg.is_extended_frame}])
+        self.modes = None if modes is None else list(modes)
         self._previous = None
         self.frames = 0
         self.checksum_errors = 0
@@ -126,8 +139,12 @@ class CANReceiver:
                 self.counter_gaps += 1
                 self.lost_frames += (decoded.counter - expected) % self.codec.counter_modulo
         self._previous = decoded.counter
+        label = None
+        if self.modes is not None and decoded.mode is not None and decoded.mode < len(self.modes):
+            label = self.modes[decoded.mode]
         return ReceivedCommand(decoded.values, decoded.counter, decoded.checksum_ok,
-                               counter_ok, timestamp, decoded.joint_valid)
+                               counter_ok, timestamp, decoded.joint_valid, decoded.mode,
+                               decoded.confidence, label)
 
     def receive_all(self, timeout=0.1):
         """Every frame until none arrives for ``timeout`` seconds.

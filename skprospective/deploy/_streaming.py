@@ -44,6 +44,15 @@ class StreamingPredictor:
     * the same on a ``.pt2`` artifact: the ``torch.export`` program
       (``runtime == "torch.export"``).
 
+    Task-free streaming: with ``task="auto"`` (a model with a mode recogniser, or an
+    artifact exported with one) every step runs all task heads and the recogniser on
+    the window, and a :class:`ModeSwitcher` decides the active mode over time (a new
+    mode needs a confident recogniser for a dwell time; the switch is rate-limited);
+    :attr:`mode` and :attr:`confidence` then say which head is in command and how sure
+    the recogniser is of it (the CAN frame carries both, see :class:`CANExporter`).
+    ``set_task(label)`` overrides the recogniser by hand; ``set_task("auto")`` hands
+    the choice back.
+
     Everything is run once at construction, so neither the first step nor a
     task switch pays for warm-up inside a real-time loop. Non-finite inputs are
     not rejected: a NaN sample makes the predictions NaN while it is in the
@@ -54,12 +63,20 @@ class StreamingPredictor:
     estimator : fitted estimator
         Needs ``window``, ``n_features_in_``, ``n_outputs_``, ``predict`` and
         ``inference_module(task)`` (e.g. :class:`~skprospective.TaskIncrementalRegressor`).
-    task : label, default=None
-        Task (locomotion mode) whose head predicts; see :meth:`set_task`.
+    task : label or "auto", default=None
+        Task (locomotion mode) whose head predicts, or ``"auto"`` for the mode
+        recogniser's choice; see :meth:`set_task`.
     trace : bool, default=False
         Deprecated: run TorchScript modules (:func:`torch.jit.trace` and
         :func:`torch.jit.freeze`) instead of the eager modules. Export an
         artifact with :func:`export_model` instead.
+    switcher : ModeSwitcher or dict, default=None
+        The decisions over time for ``task="auto"``: a :class:`ModeSwitcher` on
+        ``tasks_`` (labels in that order), or a dict of its keyword arguments
+        (``sample_rate``, ``threshold``, ``dwell``, ``max_rate``; the labels are
+        ``tasks_``). None builds ``ModeSwitcher(tasks_, sampling_rate)`` with its
+        defaults when the sampling rate is known (an artifact's metadata), and is an
+        error for ``task="auto"`` otherwise.
 
     Attributes
     ----------
@@ -73,6 +90,16 @@ class StreamingPredictor:
     runtime : {"eager", "torchscript", "onnxruntime", "torch.export"}
     metadata : dict or None
         The artifact's metadata (see :func:`export_model`); None for an estimator.
+    has_recognizer : bool
+        Whether ``task="auto"`` is possible (the model or artifact has a recogniser).
+    auto : bool
+        Whether the recogniser chooses the head (``task == "auto"``).
+    mode : label
+        The head in command: the set task, or the switcher's active mode.
+    confidence : float or None
+        The recogniser's probability of :attr:`mode` on the last step; None when the
+        task was set by hand.
+    switcher : ModeSwitcher or None
     feature_names_in_ : ndarray of str
         Only when the model was fitted on named columns.
 
@@ -88,9 +115,20 @@ class StreamingPredictor:
     >>> online = np.array([stream.step(x) for x in X[:20]])
     >>> bool(np.allclose(online, est.predict(X[:20]), atol=1e-4))
     True
+
+    Task-free: two tasks, the recogniser picks the head, the switcher decides when.
+
+    >>> from skprospective.deploy import ModeSwitcher
+    >>> est.partial_fit(X + 3, X[:, 1], task=1)
+    TaskIncrementalRegressor(max_epochs=1, random_state=0, window=4)
+    >>> auto = StreamingPredictor(est, task="auto",
+    ...                           switcher=ModeSwitcher(est.tasks_, sample_rate=100))
+    >>> _ = [auto.step(x) for x in X[:30]]
+    >>> auto.mode in est.tasks_, 0.0 <= auto.confidence <= 1.0
+    (True, True)
     """
 
-    def __init__(self, estimator, task=None, *, trace=False):
+    def __init__(self, estimator, task=None, *, trace=False, switcher=None):
         if trace:
             warnings.warn(_TORCHSCRIPT_DEPRECATION.format(what="trace=True"),
                           DeprecationWarning, stacklevel=2)
@@ -99,13 +137,19 @@ class StreamingPredictor:
         self._modules = {}
         self.runtime = "torchscript" if trace else "eager"
         self.metadata = None
-        y_1d = _predicts_1d(estimator, task)
+        tasks = list(getattr(estimator, "tasks_", [None]))
+        y_1d = _predicts_1d(estimator, tasks[0] if _is_auto(task) else task)
         self._setup(int(estimator.window), int(estimator.n_features_in_),
                     int(estimator.n_outputs_), y_1d)
+        self.has_recognizer = getattr(estimator, "recognizer_", None) is not None
         self.tasks_ = list(getattr(estimator, "tasks_", [task]))
         names = getattr(estimator, "feature_names_in_", None)
         if names is not None:
             self.feature_names_in_ = np.asarray(names, dtype=object)
+        if self.has_recognizer:
+            self._all = _EagerRunner(estimator).bind(self._rows, self._views,
+                                                     len(self.tasks_), self.n_outputs_)
+        self._init_switcher(switcher, None)
         self.set_task(task)
         # Build (and trace) every task's module now: a switch inside the loop is then free.
         for other in getattr(estimator, "tasks_", ()):
@@ -114,7 +158,7 @@ class StreamingPredictor:
     # ------------------------------------------------------------------ artifacts
 
     @classmethod
-    def from_artifact(cls, path, task=None, *, threads=1):
+    def from_artifact(cls, path, task=None, *, threads=1, switcher=None):
         """Streaming predictor running a device artifact written by :func:`export_model`.
 
         The file's kind is read from its content: an ONNX artifact runs with
@@ -127,11 +171,15 @@ class StreamingPredictor:
         Parameters
         ----------
         path : str or path
-        task : label, default=None
+        task : label or "auto", default=None
             Task whose head predicts (``None``: the artifact holds one task or a
-            shared head). A label is also found by its text (``"1"`` finds ``1``).
+            shared head; ``"auto"``: the recogniser's choice, for an artifact exported
+            with one). A label is also found by its text (``"1"`` finds ``1``).
         threads : int, default=1
             onnxruntime intra-op threads (one is fastest for one window per step).
+        switcher : ModeSwitcher or dict, default=None
+            For ``task="auto"``, as in the constructor; None builds one with the
+            artifact's sampling rate.
 
         Returns
         -------
@@ -180,6 +228,9 @@ class StreamingPredictor:
         if meta.get("feature_names") is not None:
             self.feature_names_in_ = np.asarray(meta["feature_names"], dtype=object)
         self._runner = runner.bind(self._rows, self._views, len(self.tasks_), self.n_outputs_)
+        self.has_recognizer = bool(meta.get("recognizer"))
+        self._all = self._runner if self.has_recognizer else None
+        self._init_switcher(switcher, meta.get("sampling_rate_hz"))
         self.set_task(task)
         return self
 
@@ -195,26 +246,72 @@ class StreamingPredictor:
         self._views = [self._buffer[h + 1 : h + 1 + window].unsqueeze(0) for h in range(window)]
         self._head = -1
         self._runner = None
+        self.auto = False
+        self._proba = None
+        self.has_recognizer = False
+        self.switcher = None
+        self._all = None
+
+    def _init_switcher(self, switcher, sampling_rate):
+        from ._modes import ModeSwitcher
+
+        if isinstance(switcher, dict):
+            switcher = ModeSwitcher(self.tasks_, **switcher)
+        if switcher is not None:
+            if not isinstance(switcher, ModeSwitcher):
+                raise TypeError(f"switcher must be a ModeSwitcher or a dict of its "
+                                f"arguments, got {type(switcher).__name__}.")
+            if [_task_key(t) for t in switcher.labels] != [_task_key(t) for t in self.tasks_]:
+                raise ValueError(f"The switcher's labels {switcher.labels} must be this "
+                                 f"model's tasks, in order: {self.tasks_}.")
+        elif self.has_recognizer and sampling_rate:
+            switcher = ModeSwitcher(self.tasks_, sample_rate=sampling_rate)
+        self.switcher = switcher
 
     def set_task(self, task):
         """Switch the task head for the next steps; the window of past samples is kept.
 
         Parameters
         ----------
-        task : label
-            One of ``tasks_`` (``None`` when there is a single task or a shared head).
+        task : label or "auto"
+            One of ``tasks_`` (``None`` when there is a single task or a shared head),
+            or ``"auto"``: the recogniser and :attr:`switcher` choose from the next step
+            on (the switcher starts from the current mode, so handing over does not
+            jump).
 
         Returns
         -------
         self : StreamingPredictor
         """
+        if _is_auto(task):
+            if not self.has_recognizer:
+                raise ValueError("task='auto' needs a mode recogniser; this "
+                                 + ("artifact was exported without one (export_model "
+                                    "recognizer=True)" if self.metadata is not None else
+                                    "estimator has none (one task, a shared head or "
+                                    "recognizer=None)") + ".")
+            if self.switcher is None:
+                raise ValueError("task='auto' needs the stream's sampling rate: pass "
+                                 "switcher=ModeSwitcher(predictor.tasks_, sample_rate=...).")
+            if not self.auto:
+                current = getattr(self, "task", None)
+                self.switcher.reset()
+                if current is not None and not _is_auto(current):
+                    self.switcher.mode = current
+            self.auto, self.task = True, "auto"
+            return self
+        self.auto = False
+        self._proba = None
         if self._runner is not None:
             index = self._task_index(task)
             self._runner.select(index)
             task = self.tasks_[index]
         else:
             self._module = self._module_for(task)
+            keys = [_task_key(t) for t in self.tasks_]
+            index = keys.index(_task_key(task)) if _task_key(task) in keys else 0
         self.task = task
+        self._fixed_index = index
         return self
 
     def _task_index(self, task):
@@ -255,14 +352,40 @@ class StreamingPredictor:
             # Freezing inlines the weights as constants: ~10% off a small step.
             return torch.jit.freeze(torch.jit.trace(module, self._views[0].clone()))
 
+    @property
+    def mode(self):
+        """The head in command: the set task, or the switcher's active mode."""
+        if self.auto:
+            return self.switcher.mode
+        return self.task
+
+    @property
+    def confidence(self):
+        """The recogniser's probability of :attr:`mode` on the last step (None: set by hand)."""
+        if not self.auto or self._proba is None:
+            return None
+        return float(self._proba[self.switcher.mode_index])
+
+    @property
+    def mode_index(self):
+        """Position of :attr:`mode` in ``tasks_`` (None before the first auto step)."""
+        if self.auto:
+            return self.switcher.mode_index
+        return self._fixed_index
+
     def reset(self):
         """Forget the window: the next sample primes it again (start of a new trial).
+
+        In ``task="auto"`` the switcher is reset too.
 
         Returns
         -------
         self : StreamingPredictor
         """
         self._head = -1
+        if self.auto:
+            self.switcher.reset()
+            self._proba = None
         return self
 
     # ----------------------------------------------------------------------- step
@@ -296,7 +419,10 @@ class StreamingPredictor:
                 self._head = h = (self._head + 1) % w
                 self._rows[h] = x
                 self._rows[h + w] = x
-        if self._runner is not None:
+        if self.auto:
+            heads, self._proba = self._all.run_all(self._head)
+            _, y = self.switcher.step(self._proba, heads)
+        elif self._runner is not None:
             y = self._runner.run(self._head)  # a view of the runner's output buffer
         else:
             with torch.inference_mode():
@@ -372,6 +498,7 @@ class StreamingPredictor:
         self.tasks_ = [meta["task"]]
         self._modules = {_task_key(meta["task"]): self._warm(module.eval())}
         self.task = meta["task"]
+        self._fixed_index = 0
         self._module = module
         return self
 
@@ -387,10 +514,14 @@ class _OnnxRunner:
     def bind(self, rows, views, n_tasks, n_outputs):
         import onnxruntime as ort
 
-        from ._artifact import INPUT_NAME, OUTPUT_NAME
+        from ._artifact import INPUT_NAME, OUTPUT_NAME, PROBA_NAME
 
         self.output = np.zeros((1, n_tasks, n_outputs), dtype=np.float32)
         out_value = ort.OrtValue.ortvalue_from_numpy(self.output)
+        outputs = [o.name for o in self.session.get_outputs()]
+        self.proba = np.zeros((1, n_tasks), dtype=np.float32)
+        proba_value = (ort.OrtValue.ortvalue_from_numpy(self.proba)
+                       if PROBA_NAME in outputs else None)
         # Each binding points at one slice of the ring buffer (shared memory: no copy).
         self._inputs = [rows[h + 1 : h + 1 + len(views)][None] for h in range(len(views))]
         self._values = [ort.OrtValue.ortvalue_from_numpy(v) for v in self._inputs]
@@ -399,8 +530,10 @@ class _OnnxRunner:
             binding = self.session.io_binding()
             binding.bind_ortvalue_input(INPUT_NAME, value)
             binding.bind_ortvalue_output(OUTPUT_NAME, out_value)
+            if proba_value is not None:
+                binding.bind_ortvalue_output(PROBA_NAME, proba_value)
             self.bindings.append(binding)
-        self._out_value = out_value
+        self._out_value, self._proba_value = out_value, proba_value
         self.select(0)
         for binding in self.bindings[:3]:  # first runs allocate the session's arenas
             self.session.run_with_iobinding(binding)
@@ -413,6 +546,11 @@ class _OnnxRunner:
         # No RunOptions argument: an empty one costs ~0.1 ms per call in onnxruntime 1.32.
         self.session.run_with_iobinding(self.bindings[head])
         return self.row
+
+    def run_all(self, head):
+        """Every head's output ``(n_tasks, n_outputs)`` and the task probabilities."""
+        self.session.run_with_iobinding(self.bindings[head])
+        return self.output[0], self.proba[0]
 
 
 class _ExportRunner:
@@ -437,7 +575,39 @@ class _ExportRunner:
 
     def run(self, head):
         with torch.inference_mode():
-            return self.forward(self.views[head])[0, self.index].numpy()
+            return _first(self.forward(self.views[head]))[0, self.index].numpy()
+
+    def run_all(self, head):
+        with torch.inference_mode():
+            angles, proba = self.forward(self.views[head])
+        return angles[0].numpy(), proba[0].numpy()
+
+
+class _EagerRunner(_ExportRunner):
+    """Every head and the recogniser of a fitted estimator, eager (for ``task="auto"``)."""
+
+    runtime = "eager"
+
+    def __init__(self, estimator):
+        from ._artifact import _AllTasks
+
+        module = _AllTasks(estimator.module_, range(len(estimator.tasks_)),
+                           [getattr(estimator, n) for n in
+                            ("x_mean_", "x_scale_", "y_mean_", "y_scale_")],
+                           estimator.recognizer_).eval()
+        self.forward = module
+
+    def bind(self, rows, views, n_tasks, n_outputs):
+        self.views = views
+        with torch.inference_mode():
+            for _ in range(3):
+                self.forward(views[0])
+        self.index = 0
+        return self
+
+
+def _first(output):
+    return output[0] if isinstance(output, (tuple, list)) else output
 
 
 def _direct_call(program):
@@ -460,16 +630,18 @@ def _direct_call(program):
             simple = False
     users = [s for s in signature.input_specs if s.kind.name == "USER_INPUT"]
     outputs = signature.output_specs
-    simple = simple and len(users) == 1 and len(outputs) == 1 and (
-        outputs[0].kind.name == "USER_OUTPUT")
+    simple = simple and len(users) == 1 and outputs and all(
+        o.kind.name == "USER_OUTPUT" for o in outputs)
     if not simple:
         module = program.module()
         return module
     graph = program.graph_module
-
-    def forward(windows):
-        return graph(*lifted, windows)[0]
-
+    if len(outputs) == 1:
+        def forward(windows):
+            return graph(*lifted, windows)[0]
+    else:
+        def forward(windows):
+            return tuple(graph(*lifted, windows))
     return forward
 
 
@@ -480,6 +652,10 @@ def _quiet_jit():
         warnings.simplefilter("ignore", category=DeprecationWarning)
         warnings.simplefilter("ignore", category=FutureWarning)
         yield
+
+
+def _is_auto(task):
+    return isinstance(task, str) and task == "auto"
 
 
 def _task_key(task):

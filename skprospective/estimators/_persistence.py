@@ -11,7 +11,8 @@ badly: validate it before it drives a device).
 Format version 2 stores rehearsal windows compactly: the windows kept for a task
 overlap, so each task's distinct sample rows are stored once and the windows as int32
 indices into them (the reservoir's own ``state_dict`` does the same for its kept
-steps). Files of version 1 (every window stored whole) still load.
+steps). Files of version 1 (every window stored whole) still load. The mode recogniser
+is stored as its kind and ``state_dict``; a file written without it loads without one.
 """
 
 import pickle
@@ -21,6 +22,7 @@ import numpy as np
 import torch
 from sklearn.utils.validation import check_is_fitted
 
+from ..nn import FeatureClassifier, WindowClassifier
 from ..strategies import STRATEGIES, Strategy
 from ._base import SCALING
 from ._prospective import ProspectiveRehearsalRegressor
@@ -94,9 +96,27 @@ def fitted_state(estimator):
                         for v in estimator.rehearsal_samples_.values()],
         },
     }
+    recognizer = getattr(estimator, "recognizer_", None)
+    if recognizer is not None:
+        state["recognizer"] = {"kind": str(recognizer.kind),
+                               "module": recognizer.state_dict()}
     if hasattr(estimator, "feature_names_in_"):
         state["feature_names_in"] = [str(f) for f in estimator.feature_names_in_]
     return state
+
+
+def _restored_recognizer(estimator, saved):
+    """The recogniser module of :func:`fitted_state`, rebuilt to its saved shapes."""
+    if saved is None:
+        return None
+    n_tasks = len(estimator.tasks_)
+    if saved["kind"] == "windows":
+        module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
+    else:
+        module = FeatureClassifier(estimator.module_.backbone.out_features, n_tasks)
+    module.load_state_dict(saved["module"])
+    module.kind = saved["kind"]
+    return module.eval()
 
 
 def _pack(part):
@@ -143,6 +163,7 @@ def restore_fitted_state(estimator, state):
         label: tuple(_unpack(part) for part in v)
         for label, v in zip(state["rehearsal"]["labels"], state["rehearsal"]["samples"])
     }
+    estimator.recognizer_ = _restored_recognizer(estimator, state.get("recognizer"))
     estimator.history_ = [None] * state["n_runs"]
     return estimator
 

@@ -114,3 +114,41 @@ def test_trace_still_works_with_a_deprecation_warning(model_file, series, channe
     assert main(argv) == 0
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("skprospective: warning: --trace is deprecated")
+
+
+@pytest.mark.parametrize("which", ["model", "artifact"])
+def test_stream_task_free_sends_the_recognised_mode(model_file, artifact_file, series,
+                                                    channel, tmp_path, capsys, which):
+    data = tmp_path / "walk.npy"
+    np.save(data, series[0])
+    path = model_file if which == "model" else artifact_file
+    argv = ["stream", "--model", str(path), "--data", str(data), "--task", "auto",
+            "--mode-dwell", "0.02", "--rate", "500", "--duration", "0.2",
+            "--channel", channel, "--lower", "0,-5", "--upper", "60,15",
+            "--max-rate", "300,200"]
+    with CANReceiver(channel=channel, modes=["walk", "stairs"]) as rx:
+        assert main(argv) == 0
+        frames = rx.receive_all(timeout=0.2)
+    assert capsys.readouterr().err == ""
+    assert frames and all(f.mode_label in ("walk", "stairs") for f in frames)
+    assert all(0.0 <= f.confidence <= 1.0 for f in frames)
+
+
+def test_stream_task_free_errors_are_one_line(knee_ankle_model, series, tmp_path, capsys):
+    from skprospective.deploy import export_model
+
+    fixed = tmp_path / "fixed.pt2"
+    export_model(knee_ankle_model, fixed, format="pt2", recognizer=False)
+    data = tmp_path / "walk.npy"
+    np.save(data, series[0])
+    common = ["--data", str(data), "--lower", "0,-5", "--upper", "60,15",
+              "--max-rate", "300,200", "--duration", "0.05"]
+    assert main(["stream", "--model", str(fixed), "--task", "auto", *common]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "exported without" in err
+    model = tmp_path / "m.skp"
+    save_model(knee_ankle_model, model)
+    assert main(["stream", "--model", str(model), "--task", "auto", "--mode-dwell", "-1",
+                 *common]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "dwell" in err

@@ -66,7 +66,7 @@ def test_default_dbc_has_a_one_bit_valid_flag_per_joint():
     msg = cantools.database.load_file(str(DEFAULT_DBC)).get_message_by_name(
         "JointPositionCommand")
     flags = {s.name: s for s in msg.signals if s.name.endswith("Valid")}
-    assert set(flags) == {"KneeValid", "AnkleValid"}
+    assert set(flags) == {"KneeValid", "AnkleValid", "ModeValid"}  # ModeValid: the mode's
     assert all(f.length == 1 and not f.is_signed for f in flags.values())
     assert JointCommandCodec().valid_flags == {"KneeAngle": "KneeValid",
                                                "AnkleAngle": "AnkleValid"}
