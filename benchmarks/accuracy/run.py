@@ -87,7 +87,10 @@ OVERRIDES = {}
 def continual_model(name, variant):
     params, strategy_params = VARIANTS[variant]
     strategy = STRATEGIES[name](**strategy_params.get(name, {}))
-    return TaskIncrementalRegressor(strategy=strategy, **{**params, **OVERRIDES})
+    # Scored with the true task: no mode recogniser (its own random stream, so the
+    # regression is the same with or without it; it only costs training time).
+    return TaskIncrementalRegressor(strategy=strategy,
+                                    **{"recognizer": None, **params, **OVERRIDES})
 
 
 def window_of(variant):

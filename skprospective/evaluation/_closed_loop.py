@@ -97,7 +97,7 @@ def command_limits(y_train):
     return low - margin, high + margin
 
 
-def _job(sensing, seed, models, estimator_params, mismatch, rate, horizon, n_segments):
+def _job(sensing, seed, models, estimator_params, plants, rate, horizon, n_segments):
     from ..estimators import TaskIncrementalRegressor
     from ..strategies import STRATEGIES
 
@@ -105,8 +105,9 @@ def _job(sensing, seed, models, estimator_params, mismatch, rate, horizon, n_seg
     X, y = bunch.data.to_numpy(), bunch.target.to_numpy()
     task, sequence = np.asarray(bunch.task), np.asarray(bunch.sequence)
     nominal = KinematicCoupling(bunch)
-    plants = {"nominal": nominal,
-              "mismatched": MismatchedPlant(bunch, random_state=seed, **mismatch)}
+    plants = {name: nominal if params is None else
+              MismatchedPlant(bunch, random_state=seed, **params)
+              for name, params in plants.items()}
     first = (task == bunch.task_names[0]) & ~test
     structured = StructuredCoupling(device_channels(bunch)).fit(
         bunch.data[first], y[first], sequence[first])
@@ -146,8 +147,9 @@ def _job(sensing, seed, models, estimator_params, mismatch, rate, horizon, n_seg
 
 
 def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=None,
-                      estimator_params=None, max_epochs=None, mismatch=None, rate=RATE,
-                      horizon=HORIZON, n_segments=N_SEGMENTS, n_jobs=None, progress=True):
+                      estimator_params=None, max_epochs=None, mismatch=None, plants=None,
+                      rate=RATE, horizon=HORIZON, n_segments=N_SEGMENTS, n_jobs=None,
+                      progress=True):
     """Train every model per sensing scenario and seed; score it open and closed loop.
 
     Parameters
@@ -162,11 +164,16 @@ def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=No
         the scenario's couplings.
     estimator_params : dict, default=None
         Parameters of every :class:`~skprospective.TaskIncrementalRegressor` (default: its
-        defaults).
+        defaults, without the mode recogniser unless ``"recognizer"`` is given).
     max_epochs : int, default=None
         Shortcut for ``estimator_params["max_epochs"]`` (a reduced budget).
     mismatch : dict, default=None
         Parameters of the mismatched plant (default :data:`DEFAULT_MISMATCH`).
+    plants : dict, default=None
+        Evaluation plants, name -> :class:`~skprospective.simulation.MismatchedPlant`
+        parameters, or None for the nominal plant. Default: ``{"nominal": None,
+        "mismatched": mismatch}``. Each mismatch alone (e.g. ``{"gain 1.1": {"gain":
+        1.1}}``) tells which one a model is sensitive to.
     rate : float, default=50
         Sampling rate the recordings are resampled to (Hz).
     horizon, n_segments : int, default=40, 20
@@ -197,14 +204,19 @@ def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=No
     """
     models = closed_loop_models() if models is None else dict(models)
     estimator_params = dict(estimator_params or {})
+    # Every rollout is told its task: a mode recogniser would only cost training time (it
+    # draws from its own random stream, so the regression is the same without it).
+    estimator_params.setdefault("recognizer", None)
     if max_epochs is not None:
         estimator_params["max_epochs"] = max_epochs
     mismatch = dict(DEFAULT_MISMATCH if mismatch is None else mismatch)
+    plants = ({"nominal": None, "mismatched": mismatch} if plants is None else
+              {name: None if p is None else dict(p) for name, p in plants.items()})
     jobs = [(s, int(seed)) for seed in seeds for s in sensing]
     if not jobs:
         raise ValueError("closed_loop_study needs at least one seed and one sensing scenario.")
     outputs = Parallel(n_jobs=n_jobs, return_as="generator_unordered")(
-        delayed(_job)(s, seed, models, estimator_params, mismatch, rate, horizon, n_segments)
+        delayed(_job)(s, seed, models, estimator_params, plants, rate, horizon, n_segments)
         for s, seed in jobs)
     if progress:
         from tqdm.auto import tqdm
@@ -220,7 +232,7 @@ def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=No
         keys, key=lambda c: c.map(order) if c.name == "model" else c).reset_index(drop=True)
     frame.attrs["curves"] = curves
     frame.attrs["setup"] = {"rate_hz": rate, "horizon": horizon, "n_segments": n_segments,
-                            "mismatch": mismatch, "estimator_params": estimator_params,
+                            "mismatch": mismatch, "plants": plants, "estimator_params": estimator_params,
                             "models": {k: [v[0], v[1]] for k, v in models.items()},
                             "target": "ankle_angle_r", "level": "transtibial"}
     return frame

@@ -208,7 +208,9 @@ def make_model(name, config):
     strategy_params = {}
     if config.dynamics_epochs is not None and "dynamics_epochs" in strategy_class().get_params():
         strategy_params["dynamics_epochs"] = config.dynamics_epochs
-    params = {"head": spec.head}
+    # Every claim scores with the true task: no mode recogniser to train (it draws from
+    # its own random stream, so the regression is the same without it).
+    params = {"head": spec.head, "recognizer": None}
     if config.max_epochs is not None:
         params["max_epochs"] = config.max_epochs
     return TaskIncrementalRegressor(strategy=strategy_class(**strategy_params), **params)
