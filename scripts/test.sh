@@ -5,4 +5,4 @@ cd "$(dirname "$0")/.."
 . scripts/_env.sh
 install_project test
 python -m ruff check .
-python -m pytest -q
+python -m pytest -q --durations=25  # the slowest tests, for keeping CI short

@@ -301,12 +301,14 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
     def _get_test_params(cls, parameter_set="default"):
         """Small budgets for the test suite.
 
-        ``"default"``: a few seconds for a few hundred samples per task;
+        ``"default"``: a few seconds for a few hundred samples per task (the mode
+        recogniser trains 5 epochs: tests of its accuracy ask for more);
         ``"checks"``: scikit-learn's estimator checks (tiny random data sets).
         """
         if parameter_set == "checks":
             return {"window": 3, "max_epochs": 2, "batch_size": 32, "random_state": 0}
-        return {"window": 8, "max_epochs": 2, "batch_size": 64, "random_state": 0}
+        return {"window": 8, "max_epochs": 2, "batch_size": 64, "random_state": 0,
+                "recognizer_epochs": 5}
 
     # ------------------------------------------------------------------ public API
 

@@ -39,7 +39,7 @@ def two_modes():
 @pytest.fixture(scope="module")
 def modes_model():
     (X_walk, y_walk), (X_fast, y_fast) = two_modes()
-    est = incremental()
+    est = incremental(recognizer_epochs=60)  # a recogniser that tells the modes apart
     est.partial_fit(X_walk[:300], y_walk[:300], task="walk")
     est.partial_fit(X_fast[:300], y_fast[:300], task="fast")
     return est
