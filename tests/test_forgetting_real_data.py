@@ -13,7 +13,8 @@ from skprospective.evaluation import task_incremental
 from skprospective.strategies import FineTuning, Replay
 
 ORDER = ["walking", "sit_to_stand", "squat", "drop_jump"]
-COMMON = dict(window=16, max_epochs=10, random_state=0)
+# Scored with the true task: no mode recogniser to train.
+COMMON = dict(window=16, max_epochs=10, random_state=0, recognizer=None)
 
 
 @pytest.fixture(scope="module")
