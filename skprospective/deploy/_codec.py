@@ -129,7 +129,7 @@ class JointCommandCodec:
     ``ModeConfidence`` (the recogniser's probability of it), ``ModeValid`` (1 when
     ``ActiveMode`` means something) and ``ModeAuto`` (1 when the recogniser chose it).
     :meth:`encode` fills them from its ``mode`` and ``confidence`` arguments; a
-    message without them ignores both (:attr:`has_mode` is False).
+    message without them ignores both (``has_mode`` is False).
 
     Attributes
     ----------

@@ -145,7 +145,7 @@ class CANExporter:
         confidence : float or None, default=None
             The recogniser's probability of it (``StreamingPredictor.confidence``;
             None when the mode was set by hand). Both are ignored by a DBC without
-            mode signals (:attr:`JointCommandCodec.has_mode`).
+            mode signals (``JointCommandCodec.has_mode``).
 
         Returns
         -------

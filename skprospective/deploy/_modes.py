@@ -140,7 +140,7 @@ class ModeSwitcher:
 
     @property
     def mode_index(self):
-        """Position of :attr:`mode` in ``labels`` (None before the first sample)."""
+        """Position of ``mode`` in ``labels`` (None before the first sample)."""
         return None if self.mode is None else self.labels.index(self.mode)
 
     def step(self, proba, head_outputs):

@@ -275,7 +275,7 @@ class StreamingPredictor:
         ----------
         task : label or "auto"
             One of ``tasks_`` (``None`` when there is a single task or a shared head),
-            or ``"auto"``: the recogniser and :attr:`switcher` choose from the next step
+            or ``"auto"``: the recogniser and ``switcher`` choose from the next step
             on (the switcher starts from the current mode, so handing over does not
             jump).
 
