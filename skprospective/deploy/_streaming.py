@@ -560,10 +560,10 @@ class _ExportRunner:
 
     def __init__(self, program):
         self.program = program
+        self.forward = _direct_call(program)
 
     def bind(self, rows, views, n_tasks, n_outputs):
         self.views = views
-        self.forward = _direct_call(self.program)
         with torch.inference_mode():
             for _ in range(3):
                 self.forward(views[0])
@@ -589,21 +589,11 @@ class _EagerRunner(_ExportRunner):
     runtime = "eager"
 
     def __init__(self, estimator):
-        from ._artifact import _AllTasks
+        from ._artifact import _SCALING, _AllTasks
 
-        module = _AllTasks(estimator.module_, range(len(estimator.tasks_)),
-                           [getattr(estimator, n) for n in
-                            ("x_mean_", "x_scale_", "y_mean_", "y_scale_")],
-                           estimator.recognizer_).eval()
-        self.forward = module
-
-    def bind(self, rows, views, n_tasks, n_outputs):
-        self.views = views
-        with torch.inference_mode():
-            for _ in range(3):
-                self.forward(views[0])
-        self.index = 0
-        return self
+        self.forward = _AllTasks(estimator.module_, range(len(estimator.tasks_)),
+                                 [getattr(estimator, n) for n in _SCALING],
+                                 estimator.recognizer_).eval()
 
 
 def _first(output):

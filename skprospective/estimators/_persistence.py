@@ -22,10 +22,10 @@ import numpy as np
 import torch
 from sklearn.utils.validation import check_is_fitted
 
-from ..nn import FeatureClassifier, WindowClassifier
 from ..strategies import STRATEGIES, Strategy
 from ._base import SCALING
 from ._prospective import ProspectiveRehearsalRegressor
+from ._recognizer import new_recognizer
 from ._task_incremental import TaskIncrementalRegressor
 
 FORMAT = "skprospective-model"
@@ -109,13 +109,8 @@ def _restored_recognizer(estimator, saved):
     """The recogniser module of :func:`fitted_state`, rebuilt to its saved shapes."""
     if saved is None:
         return None
-    n_tasks = len(estimator.tasks_)
-    if saved["kind"] == "windows":
-        module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
-    else:
-        module = FeatureClassifier(estimator.module_.backbone.out_features, n_tasks)
+    module = new_recognizer(estimator, saved["kind"], len(estimator.tasks_))
     module.load_state_dict(saved["module"])
-    module.kind = saved["kind"]
     return module.eval()
 
 

@@ -29,6 +29,17 @@ def recognizer_inputs(estimator, kind, windows):
         return estimator.module_.features(windows).clone()
 
 
+def new_recognizer(estimator, kind, n_tasks):
+    """An untrained recogniser of ``kind`` for a fitted estimator's shapes (``module.kind``
+    set): what :func:`fit_recognizer` trains and what a loaded model's weights go into."""
+    if kind == "windows":
+        module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
+    else:
+        module = FeatureClassifier(estimator.module_.backbone.out_features, n_tasks)
+    module.kind = kind
+    return module
+
+
 def fit_recognizer(estimator, windows, labels, seed):
     """A new recogniser trained on ``windows`` (scaled) and their task indices.
 
@@ -46,17 +57,13 @@ def fit_recognizer(estimator, windows, labels, seed):
                          torch.zeros_like(counts)).float()
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        if kind == "windows":
-            module = WindowClassifier(windows.shape[2], windows.shape[1], n_tasks)
-            inputs = {"windows": windows}
-        else:
-            module = FeatureClassifier(estimator.module_.backbone.out_features, n_tasks)
-            inputs = {"features": recognizer_inputs(estimator, kind, windows)}
+        module = new_recognizer(estimator, kind, n_tasks)
+        inputs = ({"windows": windows} if kind == "windows" else
+                  {"features": recognizer_inputs(estimator, kind, windows)})
         train_module(module, inputs, labels, optimizer="adam", lr=1e-3,
                      batch_size=256, max_epochs=estimator.recognizer_epochs, patience=5,
                      criterion=nn.CrossEntropyLoss, criterion_params={"weight": weight},
                      describe="while fitting the mode recogniser")
-    module.kind = kind
     return module.eval()
 
 
