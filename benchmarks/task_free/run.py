@@ -1,7 +1,7 @@
 """Task-free inference: recognise the mode, switch heads over time, on every shared dataset.
 
 For each standard scenario (``skprospective.evaluation.BENCHMARKS``) a
-``TaskIncrementalRegressor`` at its defaults (replay, feature recogniser) learns the tasks
+``TaskIncrementalRegressor`` at its defaults (replay, summary recogniser) learns the tasks
 in order; the held-out end of every task (30 %) is stitched, twice over, into one
 continuous stream (``evaluation.stitch_stream``), and predicted four ways
 (``evaluation.task_free_evaluation``): with the true task (oracle), window by window from
@@ -13,7 +13,8 @@ Reported per dataset, mean ± sd over seeds: balanced mode accuracy on steady-st
 false switches per minute, and R² of each way of predicting.
 
 Run: ``python benchmarks/task_free/run.py --seeds 5`` (``--datasets``, ``--data-dir``,
-``--max-epochs`` for a quick check, ``--report-only``). Cells run one torch thread each.
+``--max-epochs`` for a quick check, ``--recognizer`` to compare the kinds, ``--jobs 2`` to
+run two cells at once, ``--report-only``). Cells run one torch thread each.
 """
 
 import argparse
@@ -21,6 +22,7 @@ import json
 import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -113,7 +115,7 @@ def render(results):
     if len(frame) and "recognizer" not in frame:
         frame["recognizer"] = "features"
     for dataset in BENCHMARKS:
-        for kind in ("features", "windows"):
+        for kind in ("summary", "features", "windows"):
             part = frame[(frame["dataset"] == dataset) & (frame["recognizer"].fillna(
                 "features") == kind)] if len(frame) else frame
             if part.empty:
@@ -135,8 +137,11 @@ def main(argv=None):
                         help="folder holding the shared datasets")
     parser.add_argument("--max-epochs", type=int, default=None,
                         help="override max_epochs (a quick check of the script, not a result)")
-    parser.add_argument("--recognizer", choices=("features", "windows"), default="features",
-                        help="the estimators' recognizer (default: features, the default)")
+    parser.add_argument("--recognizer", choices=("summary", "features", "windows"),
+                        default="summary",
+                        help="the estimators' recognizer (default: summary, the default)")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="cells run at once, one process and one torch thread each")
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite results.md from results.json")
     args = parser.parse_args(argv)
@@ -159,11 +164,16 @@ def main(argv=None):
                  for name, stream in benchmark_streams(d, args.data_dir).items()
                  for seed in range(args.seeds)]
         new = []
-        for d, name, stream, seed in tqdm(cells, desc="task-free cells"):
-            new.append({**cell(d, name, stream, seed, overrides), "revision": revision,
-                        "recognizer": args.recognizer})
-            results["records"] = keep + new
-            path.write_text(json.dumps(results, indent=1) + "\n")
+        with ProcessPoolExecutor(max(1, args.jobs)) as pool:
+            futures = [pool.submit(cell, d, name, stream, seed, overrides)
+                       for d, name, stream, seed in cells]
+            for future in tqdm(as_completed(futures), total=len(futures),
+                               desc="task-free cells"):
+                new.append({**future.result(), "revision": revision,
+                            "recognizer": args.recognizer})
+                results["records"] = keep + sorted(
+                    new, key=lambda r: (r["dataset"], r["stream"], r["seed"]))
+                path.write_text(json.dumps(results, indent=1) + "\n")
         # A run whose datasets were all run again describes no record any more.
         results["runs"] = [r for r in results["runs"]
                            if not (set(r["datasets"].split(",")) <= set(datasets)

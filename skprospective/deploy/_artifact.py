@@ -119,7 +119,7 @@ class _AllTasks(nn.Module):
         angles = y * self.y_scale + self.y_mean
         if self.recognizer is None:
             return angles
-        if self.recognizer_kind == "windows":
+        if self.recognizer_kind in ("summary", "windows"):  # they read the scaled windows
             logits = self.recognizer(x)
         else:  # "features": a task-free backbone (the estimator never pairs it with PNN)
             logits = self.recognizer(z)
@@ -182,7 +182,7 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
         ``n_features``, ``feature_names`` (``None`` for a model fitted on arrays),
         ``sampling_rate_hz``, ``tasks``, ``shared_head``, ``n_outputs``,
         ``output_names``, ``units``, ``y_1d``, ``input``, ``output``, ``recognizer``
-        (its kind, ``"features"`` or ``"windows"``, or None), ``task_proba`` (the second
+        (its kind, ``"features"``, ``"summary"`` or ``"windows"``, or None), ``task_proba`` (the second
         output's description, or None) and
         ``content_sha256`` (SHA-256 of the graph's tensors and the other metadata:
         equal for the ONNX and the ``.pt2`` artifact of the same model and tasks).

@@ -102,16 +102,21 @@ BASE_PARAMETERS = """\
         Passed to every skorch training run (one per task and round).
     random_state : int, RandomState instance or None, default=None
         Seeds weight initialisation, batch order and reservoir sampling.
-    recognizer : {"features", "windows"} or None, default="features"
+    recognizer : {"summary", "features", "windows"} or None, default="summary"
         The mode recogniser learned with the tasks, so that ``predict(X, task="auto")``
         can route each window to the head of its recognised task (task-free inference).
+        ``"summary"``: a linear classifier (multinomial logistic regression) of each
+        channel's mean, sd, newest value, minimum and maximum over the window; few
+        parameters, so it generalises from a few trials per mode.
         ``"features"``: a small classifier on the shared backbone's features (nearly free
-        at inference: the features are computed anyway); ``"windows"``: a small TCN of
-        its own on the windows (used for task-aware backbones such as PNN's, whose
-        features need the task). It is retrained after every task on the task's windows
-        and the rehearsal samples of the earlier ones, so without rehearsal it forgets
-        earlier modes too. None: no recogniser. A model with one task or a shared head
-        needs none.
+        at inference: the features are computed anyway, but they are shaped for the
+        regression and fit the training trials). ``"windows"``: a small TCN of its own on
+        the windows. ``benchmarks/task_free/results.md`` compares them on the shared
+        datasets. A task-aware backbone (PNN's) has no task-free features, so
+        ``"features"`` becomes ``"windows"`` there. The recogniser is retrained after
+        every task on the task's windows and the rehearsal samples of the earlier ones,
+        so without rehearsal it forgets earlier modes too. None: no recogniser. A model
+        with one task or a shared head needs none.
     recognizer_epochs : int, default=60
         Training epochs of the recogniser after each task (its own early stopping may
         end them sooner). 20 left the feature classifier unsure (accuracy 0.72) on two
@@ -216,7 +221,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "weight_decay": [Interval(Real, 0, None, closed="left")],
         "patience": [Interval(Integral, 1, None, closed="left")],
         "min_steps": [Interval(Integral, 0, None, closed="left")],
-        "recognizer": [StrOptions({"features", "windows"}), None],
+        "recognizer": [StrOptions({"features", "summary", "windows"}), None],
         "recognizer_epochs": [Interval(Integral, 1, None, closed="left")],
         "callbacks": [list, None],
         "random_state": ["random_state"],
@@ -247,7 +252,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         min_steps=0,
         callbacks=None,
         random_state=None,
-        recognizer="features",
+        recognizer="summary",
         recognizer_epochs=60,
         n_threads="auto",
         verbose=0,

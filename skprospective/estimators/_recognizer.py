@@ -4,11 +4,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..nn import FeatureClassifier, WindowClassifier
+from ..nn import FeatureClassifier, SummaryClassifier, WindowClassifier
 from ._engine import train_module
 
 #: Task labels with a meaning of their own in ``predict(task=...)``.
 RESERVED_TASKS = ("auto", "soft")
+#: Recognisers that read the scaled windows (the others read the backbone's features).
+WINDOW_KINDS = ("summary", "windows")
 
 
 def recognizer_kind(estimator):
@@ -23,7 +25,7 @@ def recognizer_kind(estimator):
 
 def recognizer_inputs(estimator, kind, windows):
     """What the recogniser reads: frozen backbone features, or the windows themselves."""
-    if kind == "windows":
+    if kind in WINDOW_KINDS:
         return windows
     with torch.inference_mode():
         return estimator.module_.features(windows).clone()
@@ -32,7 +34,9 @@ def recognizer_inputs(estimator, kind, windows):
 def new_recognizer(estimator, kind, n_tasks):
     """An untrained recogniser of ``kind`` for a fitted estimator's shapes (``module.kind``
     set): what :func:`fit_recognizer` trains and what a loaded model's weights go into."""
-    if kind == "windows":
+    if kind == "summary":
+        module = SummaryClassifier(estimator.n_features_in_, n_tasks)
+    elif kind == "windows":
         module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
     else:
         module = FeatureClassifier(estimator.module_.backbone.out_features, n_tasks)
@@ -58,9 +62,15 @@ def fit_recognizer(estimator, windows, labels, seed):
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         module = new_recognizer(estimator, kind, n_tasks)
-        inputs = ({"windows": windows} if kind == "windows" else
-                  {"features": recognizer_inputs(estimator, kind, windows)})
-        train_module(module, inputs, labels, optimizer="adam", lr=1e-3,
+        trained = module
+        if kind == "summary":
+            # The statistics have no parameters: compute them once, train the linear layer.
+            trained, inputs = module.out, {"input": module.fit_scaling(windows)}
+        elif kind == "windows":
+            inputs = {"windows": windows}
+        else:
+            inputs = {"features": recognizer_inputs(estimator, kind, windows)}
+        train_module(trained, inputs, labels, optimizer="adam", lr=1e-3,
                      batch_size=256, max_epochs=estimator.recognizer_epochs, patience=5,
                      criterion=nn.CrossEntropyLoss, criterion_params={"weight": weight},
                      describe="while fitting the mode recogniser")

@@ -94,4 +94,91 @@ class WindowClassifier(nn.Module):
         return self.out(torch.relu(self.backbone(windows)))
 
 
-__all__ = ["FeatureClassifier", "WindowClassifier"]
+def window_statistics(windows):
+    """Per-channel summary of causal windows: mean, sd, newest value, minimum, maximum.
+
+    Parameters
+    ----------
+    windows : Tensor of shape (batch, window, n_features)
+
+    Returns
+    -------
+    statistics : Tensor of shape (batch, 5 * n_features)
+    """
+    mean = windows.mean(dim=1)
+    sd = torch.sqrt(((windows - mean[:, None]) ** 2).mean(dim=1) + 1e-6)
+    return torch.cat([mean, sd, windows[:, -1], windows.amin(dim=1), windows.amax(dim=1)],
+                     dim=1)
+
+
+class SummaryClassifier(nn.Module):
+    """Task logits from a linear model of the window's per-channel summary statistics.
+
+    A multinomial logistic regression on :func:`window_statistics` (standardised with the
+    statistics of the training windows, stored as buffers). Few parameters, so it
+    generalises from a few trials per mode where a network on the features or on the raw
+    window fits the trials themselves (``benchmarks/task_free/results.md`` compares them);
+    independent of the regression's backbone, so new tasks do not shift its inputs.
+
+    Parameters
+    ----------
+    n_features : int
+        Sensor channels per time step.
+    n_tasks : int
+        Number of tasks (classes).
+
+    Examples
+    --------
+    >>> import torch
+    >>> module = SummaryClassifier(3, 4)
+    >>> module.fit_scaling(torch.randn(50, 16, 3)).shape
+    torch.Size([50, 15])
+    >>> module(torch.zeros(5, 16, 3)).shape
+    torch.Size([5, 4])
+    """
+
+    def __init__(self, n_features, n_tasks):
+        super().__init__()
+        self.register_buffer("stat_mean", torch.zeros(5 * n_features))
+        self.register_buffer("stat_scale", torch.ones(5 * n_features))
+        self.out = nn.Linear(5 * n_features, n_tasks)
+
+    def fit_scaling(self, windows, batch=4096):
+        """Standardise the statistics by their mean and sd over ``windows``.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (n, window, n_features)
+            The (scaled) training windows.
+
+        Returns
+        -------
+        standardised : Tensor of shape (n, 5 * n_features)
+            The windows' standardised statistics: what :attr:`out` reads, so that training
+            need not recompute them every epoch.
+        """
+        with torch.no_grad():
+            stats = torch.cat([window_statistics(windows[i:i + batch])
+                               for i in range(0, len(windows), batch)])
+            self.stat_mean.copy_(stats.mean(dim=0))
+            sd = stats.std(dim=0)
+            self.stat_scale.copy_(torch.where(sd > 1e-6, sd, torch.ones_like(sd)))
+            return (stats - self.stat_mean) / self.stat_scale
+
+    def forward(self, windows):
+        """Task logits.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Scaled causal windows.
+
+        Returns
+        -------
+        logits : Tensor of shape (batch, n_tasks)
+            Unnormalised log-probabilities of each task.
+        """
+        return self.out((window_statistics(windows) - self.stat_mean) / self.stat_scale)
+
+
+__all__ = ["FeatureClassifier", "SummaryClassifier", "WindowClassifier"]

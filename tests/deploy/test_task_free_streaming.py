@@ -76,12 +76,32 @@ def test_auto_stream_equals_the_batch_decisions(modes_model, stitched):
     assert predictor.switcher.n_switches == int(np.sum(decided[1:] != decided[:-1]))
 
 
+@pytest.mark.parametrize("kind", ["features", "windows"])
+def test_every_recogniser_kind_exports_its_probabilities(stitched, tmp_path, kind):
+    """The artifact's task_proba equals predict_task_proba for the non-default kinds too
+    (the default is checked in both formats below)."""
+    import onnxruntime as ort
+
+    from skprospective.preprocessing import causal_window_indices
+
+    (X_walk, y_walk), (X_fast, y_fast) = two_modes()
+    est = incremental(recognizer=kind, recognizer_epochs=5)
+    est.partial_fit(X_walk[:300], y_walk[:300], task="walk")
+    est.partial_fit(X_fast[:300], y_fast[:300], task="fast")
+    meta = export_model(est, tmp_path / "m.onnx", sampling_rate=RATE)
+    assert meta["recognizer"] == kind
+    windows = stitched[causal_window_indices(len(stitched), est.window)].astype(np.float32)
+    session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
+    proba = session.run(["task_proba"], {"windows": windows})[0]
+    np.testing.assert_allclose(proba, est.predict_task_proba(stitched), atol=1e-4)
+
+
 @pytest.mark.parametrize("fmt", ["onnx", "pt2"])
 def test_artifact_carries_the_recogniser_and_streams_task_free(modes_model, stitched,
                                                                tmp_path, fmt):
     path = tmp_path / f"modes.{fmt}"
     meta = export_model(modes_model, path, format=fmt, sampling_rate=RATE)
-    assert meta["recognizer"] == "features"
+    assert meta["recognizer"] == modes_model.recognizer_.kind == "summary"  # the default
     assert meta["task_proba"]["shape"] == ["batch", 2]
     eager = StreamingPredictor(modes_model, task="auto", switcher=SWITCHING)
     device = StreamingPredictor.from_artifact(path, task="auto", switcher=SWITCHING)
@@ -153,13 +173,17 @@ def test_the_switch_moves_the_command_no_faster_than_max_rate(modes_model, stitc
     sharp = StreamingPredictor(modes_model, task="auto", switcher=SWITCHING)
     commands, modes, _ = streamed(smooth, stitched)
     jumps, _, _ = streamed(sharp, stitched)
-    k = next(i for i in range(1, len(modes)) if modes[i] != modes[i - 1])
-    # At the switch the head's own step is what the immediate switch jumps; the smooth
-    # one adds at most max_rate / RATE on top of how far the old head moved.
-    old_head = modes_model.predict(stitched, task=modes[k - 1])
-    allowed = np.abs(old_head[k] - old_head[k - 1]) + max_rate / RATE + 1e-4
-    assert np.all(np.abs(commands[k] - commands[k - 1]) <= allowed)
-    assert np.any(np.abs(jumps[k] - jumps[k - 1]) > allowed)
+    switches = [i for i in range(1, len(modes)) if modes[i] != modes[i - 1]]
+    assert switches
+    sharp_exceeds = []
+    for k in switches:
+        # At a switch the immediate switch jumps to the new head; the smooth one adds at
+        # most max_rate / RATE on top of how far the old head moved.
+        old_head = modes_model.predict(stitched, task=modes[k - 1])
+        allowed = np.abs(old_head[k] - old_head[k - 1]) + max_rate / RATE + 1e-4
+        assert np.all(np.abs(commands[k] - commands[k - 1]) <= allowed), k
+        sharp_exceeds.append(np.any(np.abs(jumps[k] - jumps[k - 1]) > allowed))
+    assert any(sharp_exceeds)  # the limit matters: some switch jumps further without it
 
 
 class VirtualTime:

@@ -15,7 +15,7 @@ def three_tasks():
             np.asarray(bunch.task), np.asarray(bunch.sequence))
 
 
-@pytest.fixture(scope="module", params=["features", "windows"])
+@pytest.fixture(scope="module", params=["summary", "features", "windows"])
 def fitted(request, three_tasks):
     est = incremental(strategy="replay", recognizer=request.param, max_epochs=4,
                       recognizer_epochs=30)
@@ -65,13 +65,37 @@ def test_without_rehearsal_the_recogniser_forgets_earlier_modes(three_tasks):
     assert accuracy["replay"] > accuracy["none"] + 0.5, accuracy
 
 
-def test_regression_is_unchanged_by_the_recogniser(three_tasks):
+@pytest.mark.parametrize("kind", ["summary", "features"])
+def test_regression_is_unchanged_by_the_recogniser(three_tasks, kind):
     X, y, task, sequence = three_tasks
-    a = learn(incremental(recognizer="features"), three_tasks)
+    a = learn(incremental(recognizer=kind), three_tasks)
     b = learn(incremental(recognizer=None), three_tasks)
     for t in a.tasks_:
         np.testing.assert_array_equal(a.predict(X, task=t), b.predict(X, task=t))
-    assert b.recognizer_ is None and a.recognizer_ is not None
+    assert b.recognizer_ is None and a.recognizer_.kind == kind
+
+
+def test_summary_recogniser_reads_the_window_statistics():
+    """The summary classifier is a linear model of per-channel statistics: a mode that
+    differs only in one channel's spread is told apart, standardised by its own buffers."""
+    import torch
+
+    from skprospective.nn import SummaryClassifier
+    from skprospective.nn._recognizer import window_statistics
+
+    rng = torch.Generator().manual_seed(0)
+    calm = torch.randn(200, 16, 3, generator=rng) * torch.tensor([1.0, 1.0, 0.2])
+    busy = torch.randn(200, 16, 3, generator=rng) * torch.tensor([1.0, 1.0, 3.0])
+    windows = torch.cat([calm, busy])
+    module = SummaryClassifier(3, 2)
+    standardised = module.fit_scaling(windows)
+    stats = window_statistics(windows)
+    torch.testing.assert_close(standardised.mean(0), torch.zeros(15), atol=1e-5, rtol=0)
+    torch.testing.assert_close(module.stat_mean, stats.mean(0))
+    # The sd of channel 2 (statistic 3 + 2) alone separates the modes.
+    assert (stats[:200, 5].max() < stats[200:, 5].min()).item()
+    np.testing.assert_allclose(window_statistics(torch.ones(1, 4, 2)).numpy(),
+                               [[1, 1, 1e-3, 1e-3, 1, 1, 1, 1, 1, 1]], atol=1e-6)
 
 
 def test_no_recogniser_is_a_clear_error():
