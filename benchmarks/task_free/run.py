@@ -40,6 +40,7 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
                                    HERE.parents[2] / "shared" / "datasets"))
 THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
+DECISION_GRID = [(t, d) for t in (0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
 
 
 def _fit(estimator, stream):
@@ -79,6 +80,17 @@ def cell(dataset, stream_name, stream, seed, overrides):
                     f"{name}_delay": m["mean_switch_delay"],
                     f"{name}_missed": m["missed_changes"],
                     f"{name}_false_per_min": m["false_switches_per_minute"]})
+    # Other decision settings on the same probabilities (no retraining): the evidence for
+    # the switcher's defaults.
+    row["decisions"] = []
+    for threshold, dwell in DECISION_GRID:
+        decided = decide_modes(proba, model.tasks_, rate, threshold=threshold, dwell=dwell)
+        m = mode_metrics(task, decided, rate, labels=list(model.tasks_))
+        row["decisions"].append({"threshold": threshold, "dwell": dwell,
+                                 "accuracy": m["balanced_accuracy"],
+                                 "delay": m["mean_switch_delay"],
+                                 "false_per_min": m["false_switches_per_minute"],
+                                 "r2": r2(y, model.predict(X, task=decided))})
     predictions = {"oracle": model.predict(X, task=task), "auto": model.predict(X, task=per_window),
                    "switched": model.predict(X, task=switched),
                    "soft": model.predict(X, task="soft"), "shared_head": shared.predict(X)}
@@ -125,7 +137,36 @@ def render(results):
                      if len(per_seed) > 1 else f"{per_seed[c].mean():.3f}" for c, _ in COLUMNS]
             lines.append(f"| {dataset} | {kind} | {len(per_seed)} | " + " | ".join(cells)
                          + " |")
+    lines += decision_table(frame)
     return "\n".join(lines) + "\n"
+
+
+def decision_table(frame):
+    """Switched accuracy, delay, false switches and R² per decision setting and dataset."""
+    if not len(frame) or "decisions" not in frame:
+        return []
+    rows = [{"dataset": r["dataset"], "recognizer": r.get("recognizer", "features"),
+             "seed": r["seed"], **d}
+            for r in frame.to_dict(orient="records") if isinstance(r.get("decisions"), list)
+            for d in r["decisions"]]
+    if not rows:
+        return []
+    table = pd.DataFrame(rows)
+    lines = ["", "## Decision settings (same probabilities, no retraining)", "",
+             "Mean over seeds (and subjects) for each threshold and dwell of "
+             "`decide_modes`; the row in bold is the setting used above.", "",
+             "| dataset | recogniser | threshold | dwell s | accuracy (switched) | "
+             "switch delay s | false switches / min | R² switched |",
+             "|---|---|---|---|---|---|---|---|"]
+    keys = ["dataset", "recognizer", "threshold", "dwell"]
+    means = table.groupby(keys, sort=False)[["accuracy", "delay", "false_per_min",
+                                            "r2"]].mean().reset_index()
+    for r in means.to_dict(orient="records"):
+        bold = "**" if (r["threshold"], r["dwell"]) == (THRESHOLD, DWELL) else ""
+        lines.append(f"| {r['dataset']} | {r['recognizer']} | {bold}{r['threshold']}{bold} | "
+                     f"{bold}{r['dwell']}{bold} | {r['accuracy']:.3f} | {r['delay']:.3f} | "
+                     f"{r['false_per_min']:.2f} | {r['r2']:.3f} |")
+    return lines
 
 
 def main(argv=None):
