@@ -40,7 +40,7 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
                                    HERE.parents[2] / "shared" / "datasets"))
 THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
-DECISION_GRID = [(t, d) for t in (0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
+DECISION_GRID = [(t, d) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
 
 
 def _fit(estimator, stream):
