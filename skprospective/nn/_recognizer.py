@@ -154,7 +154,7 @@ class SummaryClassifier(nn.Module):
         Returns
         -------
         standardised : Tensor of shape (n, 5 * n_features)
-            The windows' standardised statistics: what :attr:`out` reads, so that training
+            The windows' standardised statistics: what the linear layer ``out`` reads, so that training
             need not recompute them every epoch.
         """
         with torch.no_grad():
