@@ -1,18 +1,20 @@
 """What task-free streaming costs per step: the recogniser and the mode switcher.
 
-Model: the default ``TaskIncrementalRegressor`` (TCN, window 32, its default recogniser) on the
-bundled OpenCap activities, the seven tasks of ``skprospective demo`` in order, one
-epoch per task (latency depends on the architecture, not on the fit). One ONNX artifact
-with the recogniser and one without (``export_model(recognizer=False)``); one thread.
+Models: ``TaskIncrementalRegressor`` (TCN, window 32) on the bundled OpenCap activities,
+the seven tasks of ``skprospective demo`` in order, one epoch per task (latency depends on
+the architecture, not on the fit), once per recogniser kind (``summary``, the default, and
+``features``). One ONNX artifact without recogniser (``export_model(recognizer=False)``)
+and one with each kind's; one thread.
 
 Variants, interleaved in rounds (the order reversed every other round) so that load from
 other processes hits them alike: ``StreamingPredictor.step`` with a fixed task on the
-artifact without recogniser (the baseline), the same on the artifact with it (the graph
-also computes the probabilities), and ``task="auto"`` on it (probabilities plus the
-``ModeSwitcher`` decision and the switch smoothing); the same three for the eager
-estimator. Target (task-free issue): the recogniser adds at most 20 % to the median step.
+artifact without recogniser (the baseline), the same on an artifact with a recogniser
+(the graph also computes the probabilities), and ``task="auto"`` on it (probabilities
+plus the ``ModeSwitcher`` decision and the switch smoothing); the eager estimator with a
+fixed task and with ``task="auto"``. Target (task-free issue): the recogniser adds at
+most 20 % to the median step.
 
-Run: ``python benchmarks/task_free_latency/run.py`` (about 2 minutes; run it alone on the
+Run: ``python benchmarks/task_free_latency/run.py`` (about 3 minutes; run it alone on the
 machine). Writes ``results.json`` and ``results.md`` beside this script.
 """
 
@@ -33,7 +35,10 @@ TASKS = ["walking", "walking_toe_in", "walking_toe_out", "walking_trunk_sway",
          "sit_to_stand", "squat", "drop_jump"]
 
 
-def fitted_model():
+KINDS = ("summary", "features")  # the default recogniser first
+
+
+def fitted_model(recognizer):
     from skprospective import TaskIncrementalRegressor
     from skprospective.datasets import load_opencap_activities, residual_limb
 
@@ -42,33 +47,40 @@ def fitted_model():
     X, y = bunch.data.to_numpy(), np.asarray(bunch.target, dtype=float).ravel()
     task, sequence = np.asarray(bunch.task), np.asarray(bunch.sequence)
     est = TaskIncrementalRegressor(window=32, max_epochs=1, recognizer_epochs=5,
-                                   random_state=0)
-    for label in tqdm(TASKS, desc="fitting", unit="task"):
+                                   recognizer=recognizer, random_state=0)
+    for label in tqdm(TASKS, desc=f"fitting ({recognizer} recogniser)", unit="task"):
         rows = task == label
         est.partial_fit(X[rows], y[rows], task=label, sequence=sequence[rows])
     return est, X, bunch.sampling_rate
 
 
-def predictors(est, rate, folder):
+def predictors(models, rate, folder):
+    """The streaming variants: one artifact without recogniser (the baseline) and, per
+    recogniser kind, the artifact with it and the eager estimator. The regression is the
+    same for every kind (the recogniser trains from its own random stream)."""
     from skprospective.deploy import StreamingPredictor, export_model
 
-    with_rec, without = Path(folder) / "with.onnx", Path(folder) / "without.onnx"
-    export_model(est, with_rec, sampling_rate=rate)
-    export_model(est, without, sampling_rate=rate, recognizer=False)
-    sizes = {"with recogniser": with_rec.stat().st_size,
-             "without recogniser": without.stat().st_size}
+    first = models[KINDS[0]]
+    without = Path(folder) / "without.onnx"
+    export_model(first, without, sampling_rate=rate, recognizer=False)
+    sizes = {"without recogniser": without.stat().st_size}
     switching = {"sample_rate": rate, "max_rate": 600.0}
-    return {
+    variants = {
         "ONNX, fixed task, no recogniser in the graph": StreamingPredictor.from_artifact(
             without, task="walking"),
-        "ONNX, fixed task, recogniser in the graph": StreamingPredictor.from_artifact(
-            with_rec, task="walking"),
-        "ONNX, task='auto' (recogniser + switcher)": StreamingPredictor.from_artifact(
-            with_rec, task="auto", switcher=switching),
-        "eager, fixed task": StreamingPredictor(est, task="walking"),
-        "eager, task='auto' (all heads + recogniser + switcher)": StreamingPredictor(
-            est, task="auto", switcher=switching),
-    }, sizes
+        "eager, fixed task": StreamingPredictor(first, task="walking"),
+    }
+    for kind, est in models.items():
+        path = Path(folder) / f"{kind}.onnx"
+        export_model(est, path, sampling_rate=rate)
+        sizes[f"with {kind} recogniser"] = path.stat().st_size
+        variants[f"ONNX, fixed task, {kind} recogniser in the graph"] = (
+            StreamingPredictor.from_artifact(path, task="walking"))
+        variants[f"ONNX, task='auto', {kind} recogniser + switcher"] = (
+            StreamingPredictor.from_artifact(path, task="auto", switcher=switching))
+        variants[f"eager, task='auto', all heads + {kind} recogniser + switcher"] = (
+            StreamingPredictor(est, task="auto", switcher=switching))
+    return variants, sizes
 
 
 def bench(variants, X, rounds, per_round, warmup=200):
@@ -100,10 +112,10 @@ def markdown(results):
              f"Generated by `python benchmarks/task_free_latency/run.py` (code {meta['revision']},"
              f" {meta['date']}, {meta['machine']}, load average {meta['load_start']:.1f} at "
              f"the start, {meta['load_end']:.1f} at the end). One thread, batch 1, default "
-             "TCN (window 32) with seven OpenCap task heads and the "
-             f"{meta.get('recognizer', 'features')} recogniser. "
-             f"ONNX artifact {meta['sizes']['with recogniser'] / 1e3:.0f} kB with the "
-             f"recogniser, {meta['sizes']['without recogniser'] / 1e3:.0f} kB without.", "",
+             "TCN (window 32) with seven OpenCap task heads; each recogniser kind of the "
+             "estimators in turn. ONNX artifact "
+             + ", ".join(f"{size / 1e3:.0f} kB {name}" for name, size in meta["sizes"].items())
+             + ".", "",
              "| step | median (µs) | p99 (µs) | vs the same runtime's fixed task |",
              "|---|---|---|---|"]
     for name, row in lat.items():
@@ -127,14 +139,16 @@ def main(argv=None):
 
     torch.set_num_threads(1)
     load_start = os.getloadavg()[0]
-    est, X, rate = fitted_model()
+    models = {}
+    for kind in KINDS:
+        models[kind], X, rate = fitted_model(kind)
     with tempfile.TemporaryDirectory() as folder:
-        variants, sizes = predictors(est, rate, folder)
+        variants, sizes = predictors(models, rate, folder)
         latency = bench(variants, X, args.rounds, args.per_round)
     results = {"meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d %H:%M"),
                         "machine": f"{os.cpu_count()} cores, {platform.machine()}",
                         "load_start": load_start, "load_end": os.getloadavg()[0],
-                        "sizes": sizes, "recognizer": est.recognizer_.kind},
+                        "sizes": sizes, "recognizers": list(KINDS)},
                "latency": latency}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(results, indent=1) + "\n")
