@@ -171,8 +171,8 @@ def decision_table(frame):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--datasets", default="opencap,cmu,epic5",
-                        help="comma-separated scenarios (default: opencap,cmu,epic5)")
+    parser.add_argument("--datasets", default="opencap,cmu,epic5,hamner",
+                        help="comma-separated scenarios (default: opencap,cmu,epic5,hamner)")
     parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default 5)")
     parser.add_argument("--data-dir", type=Path, default=DEFAULT_DATA,
                         help="folder holding the shared datasets")
