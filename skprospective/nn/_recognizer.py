@@ -114,11 +114,12 @@ def window_statistics(windows):
 class SummaryClassifier(nn.Module):
     """Task logits from a linear model of the window's per-channel summary statistics.
 
-    A multinomial logistic regression on :func:`window_statistics` (standardised with the
-    statistics of the training windows, stored as buffers). Few parameters, so it
-    generalises from a few trials per mode where a network on the features or on the raw
-    window fits the trials themselves (``benchmarks/task_free/results.md`` compares them);
-    independent of the regression's backbone, so new tasks do not shift its inputs.
+    A multinomial logistic regression on each channel's mean, sd, newest value, minimum
+    and maximum over the window (standardised with the statistics of the training
+    windows, stored as buffers). Few parameters, so it generalises from a few trials per
+    mode, where a network on the features or on the raw window fits the trials
+    themselves (``benchmarks/task_free/results.md`` compares them); independent of the
+    regression's backbone, so new tasks do not shift its inputs.
 
     Parameters
     ----------
@@ -150,6 +151,8 @@ class SummaryClassifier(nn.Module):
         ----------
         windows : Tensor of shape (n, window, n_features)
             The (scaled) training windows.
+        batch : int, default=4096
+            Windows summarised at a time (bounds the memory of the intermediate).
 
         Returns
         -------
