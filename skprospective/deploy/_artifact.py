@@ -56,10 +56,8 @@ class _AllTasks(nn.Module):
         super().__init__()
         network = copy.deepcopy(network).eval().requires_grad_(False)
         self.recognizer = None
-        self.recognizer_kind = None
         if recognizer is not None:
             self.recognizer = copy.deepcopy(recognizer).eval().requires_grad_(False)
-            self.recognizer_kind = recognizer.kind
             self.register_buffer("recognizer_columns",
                                  torch.as_tensor([int(i) for i in task_indices]))
         self.backbone = network.backbone
@@ -119,7 +117,7 @@ class _AllTasks(nn.Module):
         angles = y * self.y_scale + self.y_mean
         if self.recognizer is None:
             return angles
-        if self.recognizer_kind in ("summary", "windows"):  # they read the scaled windows
+        if self.recognizer.reads_windows:
             logits = self.recognizer(x)
         else:  # "features": a task-free backbone (the estimator never pairs it with PNN)
             logits = self.recognizer(z)
@@ -182,8 +180,8 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
         ``n_features``, ``feature_names`` (``None`` for a model fitted on arrays),
         ``sampling_rate_hz``, ``tasks``, ``shared_head``, ``n_outputs``,
         ``output_names``, ``units``, ``y_1d``, ``input``, ``output``, ``recognizer``
-        (its kind, ``"features"``, ``"summary"`` or ``"windows"``, or None), ``task_proba`` (the second
-        output's description, or None) and
+        (its kind, ``"features"``, ``"summary"`` or ``"windows"``, or None),
+        ``task_proba`` (the second output's description, or None) and
         ``content_sha256`` (SHA-256 of the graph's tensors and the other metadata:
         equal for the ONNX and the ``.pt2`` artifact of the same model and tasks).
 

@@ -9,8 +9,6 @@ from ._engine import train_module
 
 #: Task labels with a meaning of their own in ``predict(task=...)``.
 RESERVED_TASKS = ("auto", "soft")
-#: Recognisers that read the scaled windows (the others read the backbone's features).
-WINDOW_KINDS = ("summary", "windows")
 
 
 def recognizer_kind(estimator):
@@ -23,9 +21,9 @@ def recognizer_kind(estimator):
     return kind
 
 
-def recognizer_inputs(estimator, kind, windows):
-    """What the recogniser reads: frozen backbone features, or the windows themselves."""
-    if kind in WINDOW_KINDS:
+def recognizer_inputs(estimator, module, windows):
+    """What ``module`` reads: frozen backbone features, or the windows themselves."""
+    if module.reads_windows:
         return windows
     with torch.inference_mode():
         return estimator.module_.features(windows).clone()
@@ -69,7 +67,7 @@ def fit_recognizer(estimator, windows, labels, seed):
         elif kind == "windows":
             inputs = {"windows": windows}
         else:
-            inputs = {"features": recognizer_inputs(estimator, kind, windows)}
+            inputs = {"features": recognizer_inputs(estimator, module, windows)}
         train_module(trained, inputs, labels, optimizer="adam", lr=1e-3,
                      batch_size=256, max_epochs=estimator.recognizer_epochs, patience=5,
                      criterion=nn.CrossEntropyLoss, criterion_params={"weight": weight},
@@ -83,6 +81,6 @@ def recognizer_proba(estimator, windows, batch=4096):
     out = []
     with torch.inference_mode():
         for start in range(0, len(windows), batch):
-            part = recognizer_inputs(estimator, module.kind, windows[start:start + batch])
+            part = recognizer_inputs(estimator, module, windows[start:start + batch])
             out.append(torch.softmax(module(part), dim=1))
     return torch.cat(out).numpy().astype(np.float64)

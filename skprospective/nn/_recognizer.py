@@ -28,6 +28,9 @@ class FeatureClassifier(nn.Module):
     torch.Size([5, 4])
     """
 
+    #: What it reads: the backbone's features (the others read the scaled windows).
+    reads_windows = False
+
     def __init__(self, in_features, n_tasks, hidden=32):
         super().__init__()
         self.net = nn.Sequential(nn.Linear(in_features, hidden), nn.ReLU(),
@@ -72,6 +75,8 @@ class WindowClassifier(nn.Module):
     >>> WindowClassifier(3, 16, 4)(torch.zeros(5, 16, 3)).shape
     torch.Size([5, 4])
     """
+
+    reads_windows = True
 
     def __init__(self, n_features, window, n_tasks, channels=16):
         super().__init__()
@@ -137,6 +142,8 @@ class SummaryClassifier(nn.Module):
     >>> module(torch.zeros(5, 16, 3)).shape
     torch.Size([5, 4])
     """
+
+    reads_windows = True
 
     def __init__(self, n_features, n_tasks):
         super().__init__()
