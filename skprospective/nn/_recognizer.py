@@ -28,7 +28,7 @@ class FeatureClassifier(nn.Module):
     torch.Size([5, 4])
     """
 
-    #: What it reads: the backbone's features (the others read the scaled windows).
+    # What it reads: the backbone's features (the other kinds read the scaled windows).
     reads_windows = False
 
     def __init__(self, in_features, n_tasks, hidden=32):
