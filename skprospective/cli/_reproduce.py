@@ -6,6 +6,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from . import UsageError
 from ._stream import _positive_int
 
 _DESCRIPTION = """\
@@ -14,12 +15,6 @@ self-contained report (report.html, report.md, figures/, results.json) into --ou
 --quick (the default): 3 seeds, the bundled OpenCap data, reduced epochs, about 10
 minutes on 2 cores. --full: 10 seeds, every dataset found in --data-dir, the estimators'
 default budgets (hours). See docs/reproduce.md."""
-
-
-def _fail(message):
-    """A command-line error: one line on stderr, exit code 2, no traceback."""
-    print(f"skprospective: error: {message}", file=sys.stderr)
-    raise SystemExit(2)
 
 
 def register(subparsers):
@@ -68,8 +63,6 @@ def register(subparsers):
     # Private: a tiny configuration for the test suite (not a stable interface).
     parser.add_argument("--preset", choices=("tiny",), default=None, help=argparse.SUPPRESS)
     parser.set_defaults(func=run)
-    # Errors of this sub-command are one line, without the usage block.
-    parser.error = _fail
     return parser
 
 
@@ -78,27 +71,20 @@ def run(args):
     from ..evaluation import reproduce
 
     if args.data_dir is not None and not args.data_dir.is_dir():
-        _fail(f"--data-dir {args.data_dir} does not exist or is not a folder")
+        raise UsageError(f"--data-dir {args.data_dir} does not exist or is not a folder")
     if args.out.exists() and not args.out.is_dir():
-        _fail(f"--out {args.out} exists and is not a folder")
+        raise UsageError(f"--out {args.out} exists and is not a folder")
     mode = "full" if args.full else "quick"
     # With a Dask scheduler and no --jobs, every worker of the cluster is used.
     jobs = args.jobs if args.jobs is not None else (
         None if args.scheduler else (os.cpu_count() or 1))
     command = "skprospective " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if (
         sys.argv and Path(sys.argv[0]).name.startswith("skprospective")) else None
-    try:
-        result = reproduce(mode, data_dir=args.data_dir, seeds=args.seeds, out=args.out,
-                           n_jobs=jobs, scheduler=args.scheduler, progress=not args.quiet,
-                           command=command or _command(args, mode, jobs),
-                           config={"preset": args.preset} if args.preset else None)
-    except KeyboardInterrupt:
-        print("skprospective: error: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:  # any failure is one line, never a traceback
-        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        print(f"skprospective: error: {type(exc).__name__}: {message}", file=sys.stderr)
-        return 1
+    # Failures are reported by the ``skprospective`` entry point: one line, --debug for more.
+    result = reproduce(mode, data_dir=args.data_dir, seeds=args.seeds, out=args.out,
+                       n_jobs=jobs, scheduler=args.scheduler, progress=not args.quiet,
+                       command=command or _command(args, mode, jobs),
+                       config={"preset": args.preset} if args.preset else None)
     if not args.quiet:
         print(verdict_table(result))
         print(f"report: {args.out / 'report.html'} (also report.md, results.json, figures/); "

@@ -17,9 +17,7 @@ from skprospective.cli import main
     (["--data-dir", "/no/such/folder"], "--data-dir /no/such/folder does not exist"),
 ])
 def test_errors_are_one_line(argv, message, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["reproduce", *argv])
-    assert exc.value.code == 2
+    assert main(["reproduce", *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("skprospective: error: ")
     assert message in err and "Traceback" not in err
@@ -28,8 +26,7 @@ def test_errors_are_one_line(argv, message, capsys):
 def test_out_that_is_a_file_is_an_error(tmp_path, capsys):
     target = tmp_path / "taken"
     target.write_text("x")
-    with pytest.raises(SystemExit):
-        main(["reproduce", "--out", str(target)])
+    assert main(["reproduce", "--out", str(target)]) == 2
     assert capsys.readouterr().err.startswith("skprospective: error: --out")
 
 
@@ -39,7 +36,8 @@ def test_errors_in_a_real_process_have_no_traceback():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
-        "skprospective: error: argument --full: not allowed with argument --quick"]
+        "skprospective: error: reproduce: argument --full: not allowed with argument --quick "
+        "(see 'skprospective reproduce --help')"]
 
 
 def test_tiny_run_writes_the_report_quietly(tmp_path, capsys):
