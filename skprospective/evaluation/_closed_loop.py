@@ -52,20 +52,38 @@ def device_channels(bunch):
     return [name for name, m in zip(device.feature_names, moved) if m]
 
 
+#: How the learned-g variants of :func:`closed_loop_models` train and use ``g``, fixed
+#: before any result was seen: an ensemble of 5 members whose rollouts stop where the
+#: members' spread exceeds half a (standardised) feature sd.
+ENSEMBLE = {"n_dynamics": 5, "max_disagreement": 0.5}
+
+COUPLINGS = ("kinematic", "structured", "g", "g-rollout", "g-ensemble")
+
+
 def closed_loop_models(horizons=(1, 10), couplings=("kinematic", "g", "structured")):
     """The study's models: name -> (strategy name, strategy parameters).
 
-    ``"kinematic"`` imagines through the plant's own kinematics, ``"g"`` with the paper's
-    learned dynamics model, ``"structured"`` with a
-    :class:`~skprospective.simulation.StructuredCoupling` learned from the first task's
-    recordings; each beside its matched-noise control.
+    How the imagination is driven (``couplings``):
+
+    - ``"kinematic"``: the plant's own kinematics (exact knowledge of the nominal plant);
+    - ``"structured"``: a :class:`~skprospective.simulation.StructuredCoupling` learned
+      from each task's recordings, knowing only which channels are the device's;
+    - ``"g"``: the paper's learned dynamics model, one-step loss;
+    - ``"g-rollout"``: the same ``g`` trained with a rollout loss over the horizon it is
+      used at (``dynamics_rollout=H``), so that imagined trajectories drift less;
+    - ``"g-ensemble"``: an ensemble of 5 ``g`` whose rollouts stop where the members'
+      spread exceeds half a standardised feature sd (the imagined state has left the
+      data; Chua et al., 2018).
+
+    Each beside its matched-noise control.
 
     Parameters
     ----------
     horizons : tuple of int, default=(1, 10)
         Imagination horizons.
     couplings : tuple of str, default=("kinematic", "g", "structured")
-        How the imagination is driven.
+        Any of ``"kinematic"``, ``"structured"``, ``"g"``, ``"g-rollout"`` and
+        ``"g-ensemble"``.
 
     Returns
     -------
@@ -73,18 +91,32 @@ def closed_loop_models(horizons=(1, 10), couplings=("kinematic", "g", "structure
         ``"none"``, ``"replay"`` and, per coupling and horizon, ``"prospective <coupling>
         H<h>"`` and ``"matched noise <coupling> H<h>"``.
 
+    Raises
+    ------
+    ValueError
+        On an unknown coupling.
+
     Examples
     --------
     >>> from skprospective.evaluation import closed_loop_models
     >>> sorted(closed_loop_models(horizons=(10,), couplings=("kinematic",)))
     ['matched noise kinematic H10', 'none', 'prospective kinematic H10', 'replay']
+    >>> closed_loop_models(horizons=(10,), couplings=("g-rollout",))["prospective g-rollout H10"]
+    ('prospective', {'horizon': 10, 'dynamics_rollout': 10})
     """
+    unknown = [c for c in couplings if c not in COUPLINGS]
+    if unknown:
+        raise ValueError(f"Unknown coupling(s) {unknown}; choose from {list(COUPLINGS)}.")
     models = {"none": ("none", {}), "replay": ("replay", {})}
     for coupling in couplings:
         for h in horizons:
             params = {"horizon": h} if h > 1 else {}
-            if coupling != "g":
+            if coupling in ("kinematic", "structured"):
                 params["coupling"] = coupling
+            elif coupling == "g-rollout":
+                params["dynamics_rollout"] = h
+            elif coupling == "g-ensemble":
+                params.update(ENSEMBLE)
             models[f"prospective {coupling} H{h}"] = ("prospective", params)
             models[f"matched noise {coupling} H{h}"] = ("matched_noise", dict(params))
     return models
@@ -123,6 +155,10 @@ def _job(sensing, seed, models, estimator_params, plants, rate, horizon, n_segme
             fit_rows = (task == label) & ~test
             est.partial_fit(X[fit_rows], y[fit_rows], task=label, sequence=sequence[fit_rows])
         seconds = time.perf_counter() - start
+        # How the imagination responds to the command (the kinematic coupling's is the
+        # true one), and whether each task imagined at all (imagine_if="responds").
+        sensitivity = getattr(est.strategy_, "dynamics_sensitivity_", {})
+        responds = getattr(est.strategy_, "responds_", {})
         for plant_name, plant in plants.items():
             for i, label in enumerate(bunch.task_names):
                 eval_rows = test & (task == label)
@@ -138,7 +174,10 @@ def _job(sensing, seed, models, estimator_params, plants, rate, horizon, n_segme
                              "closed_r2": s["r2"], "open_rmse": s["open_loop_rmse"],
                              "closed_rmse": s["rmse"],
                              "divergence_steps": s["divergence_steps"],
-                             "train_seconds": seconds})
+                             "train_seconds": seconds,
+                             "angle_gain": (sensitivity[label].gain if label in sensitivity
+                                            else np.nan),
+                             "imagines": float(responds[i]) if i in responds else np.nan})
                 curves.append({"sensing": sensing, "plant": plant_name, "model": name,
                                "seed": seed, "task": label,
                                "closed": result.error_by_step.tolist(),
