@@ -389,3 +389,48 @@ def test_a_fittable_coupling_is_fitted_per_task_on_the_recording():
     for c in fitted.values():
         assert c.gain_[0, 0, 0] == pytest.approx(1.0, abs=0.01)
     assert not est.strategy_.dynamics_sensitivity_["a"].ignores_angle
+
+
+def device_plant(n_trials=4, length=400, gain=0.8, seed=0):
+    """A plant with a known command pathway: two body channels (AR(1)) and a device
+    channel ``dev[k+1] = 0.3 dev[k] + 0.5 body0[k] + gain * y[k]``, with the angle ``y``
+    a process of its own (not predictable from the state, so a learned g can identify
+    its effect)."""
+    rng = np.random.default_rng(seed)
+    parts_x, parts_y = [], []
+    for _ in range(n_trials):
+        body, y, dev = np.zeros((length, 2)), np.zeros(length), np.zeros(length)
+        for k in range(1, length):
+            body[k] = 0.95 * body[k - 1] + rng.normal(scale=0.3, size=2)
+            y[k] = 0.5 * y[k - 1] + rng.normal()
+            dev[k] = 0.3 * dev[k - 1] + 0.5 * body[k - 1, 0] + gain * y[k - 1]
+        parts_x.append(np.c_[body, dev])
+        parts_y.append(y)
+    sequence = np.repeat(np.arange(n_trials), length)
+    return np.concatenate(parts_x), np.concatenate(parts_y), sequence
+
+
+def true_step(x, y, gain=0.8):
+    """The plant's one-step map (the body's part is not a function of ``(x, y)``; only
+    its response to the angle, none, matters for the sensitivity)."""
+    return np.c_[x[:, :2], 0.3 * x[:, 2:] + 0.5 * x[:, :1] + gain * y]
+
+
+@pytest.mark.parametrize("variant", [{}, {"dynamics_rollout": 3}, {"n_dynamics": 3}],
+                         ids=["g", "g-rollout", "g-ensemble"])
+def test_every_learned_g_recovers_the_known_command_pathway(variant):
+    """∂x̂_device/∂y of each learned g against the plant's own, in the diagnostic's units
+    (feature sds per angle sd): within 25 %, on the device channel."""
+    from skprospective.simulation import angle_sensitivity
+
+    X, y, sequence = device_plant()
+    est = prospective(backbone_params=SMALL_TCN, horizon=3, max_epochs=1, dynamics_epochs=30,
+                      **variant)
+    est.partial_fit(X, y, task="a", sequence=sequence)
+    learned = est.strategy_.dynamics_sensitivity_["a"]
+    inside = sequence[1:] == sequence[:-1]
+    truth = angle_sensitivity(true_step, X[:-1][inside], y[:-1][inside, None],
+                              X[1:][inside])
+    assert learned.most_responsive == truth.most_responsive == 2
+    assert not learned.ignores_angle
+    assert learned.gain == pytest.approx(truth.gain, rel=0.25)
