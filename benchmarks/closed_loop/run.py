@@ -10,7 +10,7 @@ mismatched one (``MismatchedPlant``: 10 % gain error, a 2° mounting offset, sen
 one extra sample of delay, a 30 ms actuator lag) that the imagination never saw.
 
 Models: ``none``, ``replay``, and prospective rehearsal imagining through the known
-kinematics (``kinematic``), through a coupling learned from each task's recording with
+kinematics (``kinematic``), through a coupling learned from the first task's recording with
 only the device channels declared (``structured``, ``StructuredCoupling``), through the
 paper's learned dynamics model (``g``) or its variants (``g-rollout``: a rollout loss over
 the horizon; ``g-ensemble``: an ensemble whose rollouts stop where its members disagree),
@@ -129,21 +129,9 @@ def plot(frame, path):
     plt.close(fig)
 
 
-def budget_of(run):
-    """The budget name of a recorded run, from its estimator parameters."""
-    epochs = run["meta"]["setup"]["estimator_params"].get("max_epochs")
-    return next((name for name, value in BUDGETS.items() if value == epochs),
-                f"max_epochs={epochs}")
-
-
 def load_runs(path):
-    """Recorded runs by budget (a file from before budgets were kept apart is one run)."""
-    if not path.is_file():
-        return {}
-    results = json.loads(path.read_text())
-    if "runs" in results:
-        return results["runs"]
-    return {budget_of(results): results}
+    """Recorded runs by budget."""
+    return json.loads(path.read_text())["runs"] if path.is_file() else {}
 
 
 def render_run(run, budget):
@@ -177,8 +165,7 @@ def render_run(run, budget):
                       "|---|---|---|---|---|---|---|---|"]
             for model in [m for m in meta["setup"]["models"] if m in set(part["model"])]:
                 r = part[part["model"] == model]
-                gain = r["angle_gain"] if "angle_gain" in r else pd.Series(dtype=float)
-                imagines = r["imagines"] if "imagines" in r else pd.Series(dtype=float)
+                gain, imagines = r["angle_gain"], r["imagines"]
                 lines.append(
                     f"| {model} | {fmt(r['open_r2'])} | {fmt(r['closed_r2'])} | "
                     f"{fmt(r['closed_rmse'])} | {fmt(r['divergence_steps'])} | "
@@ -220,7 +207,7 @@ def render(runs):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", choices=tuple(BUDGETS), default="reduced",
-                        help="reduced: max_epochs=2, about 15 min (default); default: the "
+                        help="reduced: max_epochs=2, about 20 min (default); default: the "
                              "estimators' default budget (hours)")
     parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
     parser.add_argument("--jobs", type=int, default=2, help="parallel jobs (default 2)")
