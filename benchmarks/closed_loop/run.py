@@ -26,7 +26,8 @@ entry of its budget; ``results.md`` shows every recorded run):
 - ``--budget default``: the estimators' default budget (hours on 2 cores).
 
 Run: ``python benchmarks/closed_loop/run.py [--budget reduced|default] [--seeds 10]
-[--jobs 2] [--horizons 10] [--couplings kinematic,structured,g]`` (``--report-only``
+[--jobs 2] [--horizons 10] [--couplings kinematic,structured,g] [--sensing onboard,full]``
+(``--report-only``
 re-renders from results.json). Writes ``results.json``, ``results.md`` and
 ``closed_loop_error.png`` (the default-budget run's curves when it is recorded).
 """
@@ -96,14 +97,16 @@ def plot(frame, path):
 
     curves = pd.DataFrame(frame.attrs["curves"])
     models = list(dict.fromkeys(frame["model"]))
-    fig, axes = plt.subplots(len(PLANTS), len(SENSING), figsize=(12, 8), squeeze=False)
+    sensings = [s for s in SENSING if s in set(frame["sensing"])]
+    fig, axes = plt.subplots(len(PLANTS), len(sensings), figsize=(6 * len(sensings), 8),
+                             squeeze=False)
     palette = iter(plt.cm.tab10.colors)
     colours = {"none": "0.6", "replay": "k"}
     for m in models:
         if m.startswith("prospective"):
             colours[m] = colours[m.replace("prospective", "matched noise")] = next(palette)
     for i, plant in enumerate(PLANTS):
-        for j, sensing in enumerate(SENSING):
+        for j, sensing in enumerate(sensings):
             ax = axes[i, j]
             part = curves[(curves["sensing"] == sensing) & (curves["plant"] == plant)]
             for m in models:
@@ -121,7 +124,7 @@ def plot(frame, path):
             ax.set_xlabel(f"rollout step ({frame.attrs['setup']['rate_hz']} Hz)")
             ax.set_ylabel("closed-loop RMSE (deg)")
             ax.grid(alpha=0.3)
-    axes[0, 1].legend(fontsize=7, loc="upper left")
+    axes[0, -1].legend(fontsize=7, loc="upper left")
     fig.suptitle("Closed-loop error against rollout step, mean over tasks and seeds: a curve "
                  "that stays low kept the loop stable")
     fig.tight_layout()
@@ -142,7 +145,8 @@ def render_run(run, budget):
     params = meta["setup"]["estimator_params"]
     lines = [f"## Budget: {budget}", "",
              f"Code {meta['revision']}, {meta['date']}, {n} seeds, {meta['seconds']:.0f} s on "
-             f"{meta['jobs']} processes ({meta['machine']}). Estimator parameters: the "
+             f"{meta['jobs']} processes ({meta['machine']}); sensing: "
+             f"{', '.join(meta.get('sensing', SENSING))}. Estimator parameters: the "
              f"defaults{', with ' + str(params) if params else ''}. Mean ± sd over seeds of "
              "the per-task means over the 4 held-out trials. Closed loop: "
              f"{meta['setup']['horizon']}-step rollouts at {meta['setup']['rate_hz']} Hz, "
@@ -216,6 +220,8 @@ def main(argv=None):
     parser.add_argument("--couplings", default="kinematic,structured,g",
                         help="comma-separated imagination couplings (kinematic, structured, "
                              "g, g-rollout, g-ensemble)")
+    parser.add_argument("--sensing", default=",".join(SENSING),
+                        help="comma-separated sensing scenarios (default: onboard,full)")
     parser.add_argument("--out", type=Path, default=HERE, help="folder for the results")
     parser.add_argument("--report-only", action="store_true",
                         help="re-render results.md from results.json")
@@ -227,17 +233,21 @@ def main(argv=None):
             parser.error(f"no results.json in {args.out}")
     else:
         start = time.perf_counter()
+        sensing = tuple(args.sensing.split(","))
+        if not set(sensing) <= set(SENSING):
+            parser.error(f"--sensing: choose from {', '.join(SENSING)}, got {args.sensing}")
         try:
             models = closed_loop_models(tuple(int(h) for h in args.horizons.split(",")),
                                         tuple(args.couplings.split(",")))
         except ValueError as error:
             parser.error(str(error))
-        frame = closed_loop_study(seeds=range(args.seeds), sensing=SENSING, models=models,
+        frame = closed_loop_study(seeds=range(args.seeds), sensing=sensing, models=models,
                                   max_epochs=BUDGETS[args.budget], n_jobs=args.jobs)
         seeds = per_seed(frame)
         runs[args.budget] = {
             "meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d"),
                      "seconds": time.perf_counter() - start, "jobs": args.jobs,
+                     "sensing": list(sensing),
                      "machine": f"{os.cpu_count()} cores, {platform.machine()}",
                      "setup": frame.attrs["setup"]},
             "per_seed": seeds.to_dict(orient="records"),
