@@ -106,8 +106,10 @@ BASE_PARAMETERS = """\
         The mode recogniser learned with the tasks, so that ``predict(X, task="auto")``
         can route each window to the head of its recognised task (task-free inference).
         ``"summary"``: a linear classifier (multinomial logistic regression) of each
-        channel's mean, sd, newest value, minimum and maximum over the window; few
-        parameters, so it generalises from a few trials per mode.
+        channel's mean, sd, newest value, minimum and maximum over the window, solved to
+        its optimum (scikit-learn's lbfgs, ``C=1``; ``benchmarks/recognizer_training/``
+        measures it against Adam epochs); few parameters, so it generalises from a few
+        trials per mode.
         ``"features"``: a small classifier on the shared backbone's features (nearly free
         at inference: the features are computed anyway, but they are shaped for the
         regression and fit the training trials). ``"windows"``: a small TCN of its own on
@@ -118,8 +120,9 @@ BASE_PARAMETERS = """\
         so without rehearsal it forgets earlier modes too. None: no recogniser. A model
         with one task or a shared head needs none.
     recognizer_epochs : int, default=60
-        Training epochs of the recogniser after each task (its own early stopping may
-        end them sooner). 20 left the feature classifier unsure (accuracy 0.72) on two
+        Training epochs of a network recogniser (``"features"``, ``"windows"``) after
+        each task (its own early stopping may end them sooner); the ``"summary"``
+        recogniser is solved exactly and does not use it. 20 left the feature classifier unsure (accuracy 0.72) on two
         modes that one sensor's level tells apart, where 60 reached 1.0
         (``tests/evaluation/test_task_free.py`` is that stream).
     n_threads : int, "auto" or None, default="auto"

@@ -60,11 +60,14 @@ def fit_recognizer(estimator, windows, labels, seed):
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         module = new_recognizer(estimator, kind, n_tasks)
-        trained = module
         if kind == "summary":
-            # The statistics have no parameters: compute them once, train the linear layer.
-            trained, inputs = module.out, {"input": module.fit_scaling(windows)}
-        elif kind == "windows":
+            # The statistics have no parameters: compute them once and solve the convex
+            # problem to its optimum (Adam's 60 epochs stopped far from it).
+            fit_logistic(module.out, module.fit_scaling(windows).double().numpy(),
+                         labels.numpy(), weight.double().numpy())
+            return module.eval()
+        trained = module
+        if kind == "windows":
             inputs = {"windows": windows}
         else:
             inputs = {"features": recognizer_inputs(estimator, module, windows)}
@@ -73,6 +76,34 @@ def fit_recognizer(estimator, windows, labels, seed):
                      criterion=nn.CrossEntropyLoss, criterion_params={"weight": weight},
                      describe="while fitting the mode recogniser")
     return module.eval()
+
+
+def fit_logistic(layer, inputs, labels, class_weight, C=1.0):
+    """Set a linear ``layer`` to an L2-regularised multinomial logistic regression.
+
+    scikit-learn's lbfgs solver, deterministic and run to convergence; ``C`` is its
+    inverse regularisation strength (its default). Classes absent from ``labels`` get a
+    bias that gives them no probability. ``benchmarks/recognizer_training/`` compares this
+    with the network loop's Adam on the same windows.
+    """
+    from sklearn.linear_model import LogisticRegression
+
+    present = np.unique(labels)
+    coef = np.zeros((layer.out_features, inputs.shape[1]))
+    bias = np.full(layer.out_features, -1e4)  # absent classes: probability 0
+    if len(present) == 1:
+        bias[present] = 0.0
+    else:
+        model = LogisticRegression(C=C, max_iter=5000)
+        model.fit(inputs, labels, sample_weight=class_weight[labels])
+        if len(present) == 2:  # scikit-learn's binary form: one logit, split symmetrically
+            coef[present] = np.vstack([-model.coef_[0], model.coef_[0]]) / 2
+            bias[present] = np.array([-model.intercept_[0], model.intercept_[0]]) / 2
+        else:
+            coef[present], bias[present] = model.coef_, model.intercept_
+    with torch.no_grad():
+        layer.weight.copy_(torch.as_tensor(coef, dtype=layer.weight.dtype))
+        layer.bias.copy_(torch.as_tensor(bias, dtype=layer.bias.dtype))
 
 
 def recognizer_proba(estimator, windows, batch=4096):

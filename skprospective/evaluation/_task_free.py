@@ -1,5 +1,7 @@
 """Task-free evaluation: mode-recognition metrics and the stitched-stream protocol."""
 
+import warnings
+
 import numpy as np
 import pandas as pd
 from sklearn.base import clone
@@ -114,9 +116,13 @@ def mode_metrics(true, decided, sample_rate, *, labels=None):
     switches = _changes(decided)
     false = int(np.sum(decided[switches] != true[switches]))
     minutes = len(true) / sample_rate / 60
+    with warnings.catch_warnings():
+        # A wrong switch to a mode absent from the true sequence is a normal error here;
+        # balanced accuracy is the mean recall over the true modes either way.
+        warnings.filterwarnings("ignore", "y_pred contains classes not in y_true")
+        balanced = float(balanced_accuracy_score(true.astype(str), decided.astype(str)))
     return {
-        "balanced_accuracy": float(balanced_accuracy_score(true.astype(str),
-                                                           decided.astype(str))),
+        "balanced_accuracy": balanced,
         "confusion": pd.DataFrame(confusion_matrix(true, decided, labels=labels),
                                   index=labels, columns=labels),
         "switch_delays": delays,

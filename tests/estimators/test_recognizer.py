@@ -115,3 +115,43 @@ def test_no_recogniser_is_a_clear_error():
         fitted.predict_task(X[:5, :2])
     with pytest.raises(ValueError, match="reserved"):
         incremental().fit(X, y, task=np.full(len(X), "auto"))
+
+
+@pytest.mark.parametrize("n_classes", [2, 4])
+def test_summary_solver_equals_scikit_learns_logistic_regression(n_classes):
+    """The summary recogniser's layer is the optimum of the L2 logistic regression, in
+    the binary form too (one logit, split over two rows of the layer)."""
+    import torch
+    from sklearn.linear_model import LogisticRegression
+
+    from skprospective.estimators._recognizer import fit_logistic
+
+    rng = np.random.default_rng(0)
+    labels = rng.integers(0, n_classes, 300)
+    inputs = rng.normal(size=(300, 6)) + labels[:, None] * [1.0, -0.5, 0, 0, 0, 0]
+    weight = np.linspace(0.5, 2.0, n_classes)
+    layer = torch.nn.Linear(6, n_classes)
+    fit_logistic(layer, inputs, labels, weight)
+    with torch.no_grad():
+        ours = torch.softmax(layer(torch.as_tensor(inputs, dtype=torch.float32)), 1).numpy()
+    reference = LogisticRegression(max_iter=5000).fit(inputs, labels,
+                                                      sample_weight=weight[labels])
+    np.testing.assert_allclose(ours, reference.predict_proba(inputs), atol=1e-5)
+
+
+def test_summary_solver_gives_absent_classes_no_probability():
+    import torch
+
+    from skprospective.estimators._recognizer import fit_logistic
+
+    rng = np.random.default_rng(1)
+    inputs = rng.normal(size=(50, 3))
+    for labels in (np.where(inputs[:, 0] > 0, 0, 2), np.full(50, 1)):
+        layer = torch.nn.Linear(3, 3)
+        fit_logistic(layer, inputs, labels, np.ones(3))
+        with torch.no_grad():
+            proba = torch.softmax(layer(torch.as_tensor(inputs, dtype=torch.float32)), 1)
+        absent = sorted(set(range(3)) - set(labels))
+        assert proba[:, absent].max() < 1e-6
+        np.testing.assert_allclose(proba.sum(1).numpy(), 1.0, atol=1e-6)
+    assert proba[:, 1].min() > 1 - 1e-6  # one class seen: it is certain

@@ -1,0 +1,223 @@
+"""Mode recogniser: the summary classifier solved exactly against Adam epochs, same windows.
+
+The summary recogniser (``recognizer="summary"``) is a multinomial logistic regression of
+per-channel window statistics. Until this benchmark it was trained by the project's
+network loop (Adam, lr 1e-3, batch 256, at most 60 epochs, patience 5, classes weighted
+by inverse frequency); now it is solved to its optimum by scikit-learn's lbfgs (``C=1``,
+the same class weights). For each standard scenario and seed a
+``TaskIncrementalRegressor`` at its defaults (replay) learns the tasks in order; the
+windows it hands its recogniser after the last task (that task's windows and the replay
+samples of the earlier ones) are recorded, and both solvers are fitted on exactly those
+windows. Each is scored as ``benchmarks/task_free`` scores the estimator: the held-out end
+of every task stitched twice into one stream, balanced accuracy on steady-state windows
+(more than 0.3 s after a true change), and decisions over time (probability >= 0.8 for
+0.1 s): accuracy, mean switch delay, false switches per minute.
+
+The regression is trained with ``max_epochs=1``: the summary recogniser reads the scaled
+windows, not the network, and what it is handed (the windows, the replay buffer) does not
+depend on the regression's budget (the script checks this on the first cell against
+``max_epochs=2``).
+
+Run: ``python benchmarks/recognizer_training/run.py [--seeds 5] [--datasets
+opencap,cmu,epic5,hamner] [--data-dir ../shared/datasets]``. Writes ``results.json`` and
+``results.md``. One process, one torch thread.
+"""
+
+import argparse
+import json
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from sklearn.metrics import balanced_accuracy_score
+from torch import nn
+from tqdm.auto import tqdm
+
+import skprospective.estimators._base as estimator_base
+from skprospective import TaskIncrementalRegressor
+from skprospective._provenance import code_revision
+from skprospective.deploy import decide_modes
+from skprospective.estimators._engine import train_module
+from skprospective.estimators._recognizer import fit_logistic, new_recognizer
+from skprospective.evaluation import BENCHMARKS, benchmark_streams, mode_metrics, stitch_stream
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
+                                   HERE.parents[2] / "shared" / "datasets"))
+THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
+SOLVERS = ("adam (60 epochs, the previous default)", "lbfgs (exact, the default)")
+
+
+class RecordHandover:
+    """Keeps the (windows, labels) the estimator hands ``fit_recognizer`` last."""
+
+    def __enter__(self):
+        self.original = estimator_base.fit_recognizer
+
+        def record(estimator, windows, labels, seed):
+            self.windows, self.labels = windows.clone(), labels.clone()
+            return self.original(estimator, windows, labels, seed)
+
+        estimator_base.fit_recognizer = record
+        return self
+
+    def __exit__(self, *exc):
+        estimator_base.fit_recognizer = self.original
+
+
+def fit_estimator(stream, seed, max_epochs):
+    estimator = TaskIncrementalRegressor(max_epochs=max_epochs, random_state=seed)
+    with RecordHandover() as handed:
+        for label, (X_tr, y_tr, _, _, s_tr, _) in stream.items():
+            estimator.partial_fit(X_tr, y_tr, task=label, sequence=s_tr)
+    return estimator, handed
+
+
+def solve(estimator, windows, labels, solver, seed):
+    """A summary recogniser fitted on ``windows`` by ``solver`` (weights as the estimator's)."""
+    n_tasks = len(estimator.tasks_)
+    counts = torch.bincount(labels, minlength=n_tasks).double()
+    weight = (counts.sum() / (n_tasks * counts.clamp(min=1))).float()
+    torch.manual_seed(seed)
+    module = new_recognizer(estimator, "summary", n_tasks)
+    inputs = module.fit_scaling(windows)
+    if solver.startswith("lbfgs"):
+        fit_logistic(module.out, inputs.double().numpy(), labels.numpy(),
+                     weight.double().numpy())
+    else:
+        train_module(module.out, {"input": inputs}, labels, optimizer="adam", lr=1e-3,
+                     batch_size=256, max_epochs=60, patience=5,
+                     criterion=nn.CrossEntropyLoss, criterion_params={"weight": weight})
+    return module.eval()
+
+
+def steady_mask(task, rate, after=STEADY):
+    task = np.asarray(task, dtype=object)
+    since = np.zeros(len(task))
+    for i in range(1, len(task)):
+        since[i] = 0 if task[i] != task[i - 1] else since[i - 1] + 1 / rate
+    return since > after
+
+
+def score(estimator, module, stream, rate):
+    X, _, task = stitch_stream(stream, repeats=2)
+    own, estimator.recognizer_ = estimator.recognizer_, module
+    try:
+        proba = estimator.predict_task_proba(X)
+    finally:
+        estimator.recognizer_ = own
+    labels = list(estimator.tasks_)
+    per_window = np.array(labels, dtype=object)[proba.argmax(axis=1)]
+    steady = steady_mask(task, rate)
+    switched = decide_modes(proba, labels, rate, threshold=THRESHOLD, dwell=DWELL)
+    m = mode_metrics(task, switched, rate, labels=labels)
+    return {"steady_accuracy": balanced_accuracy_score(task[steady].astype(str),
+                                                       per_window[steady].astype(str)),
+            "switched_accuracy": m["balanced_accuracy"], "delay": m["mean_switch_delay"],
+            "false_per_min": m["false_switches_per_minute"]}
+
+
+def check_handover_is_budget_free(stream, seed):
+    """The recogniser's training windows at max_epochs=1 equal those at max_epochs=2."""
+    (_, a), (_, b) = fit_estimator(stream, seed, 1), fit_estimator(stream, seed, 2)
+    if not (torch.equal(a.windows, b.windows) and torch.equal(a.labels, b.labels)):
+        raise RuntimeError("the recogniser's windows depend on the regression's budget; "
+                           "this benchmark's shortcut does not hold")
+
+
+METRICS = [("steady_accuracy", "steady-state accuracy (per window)"),
+           ("switched_accuracy", "accuracy (switched)"), ("delay", "switch delay s"),
+           ("false_per_min", "false switches / min"), ("solve_seconds", "solver seconds")]
+
+
+def render(results):
+    frame = pd.DataFrame(results["records"])
+    meta = results["meta"]
+    lines = ["# Mode recogniser: exact solver against Adam epochs", "",
+             f"Generated by `python benchmarks/recognizer_training/run.py` (see its "
+             f"docstring) at code {meta['revision']}, {meta['date']}, {meta['seeds']} seeds, "
+             f"{meta['seconds'] / 60:.0f} min, one process and one torch thread. Both "
+             "solvers fit the summary classifier on the same windows (those the estimator "
+             "hands its recogniser after the last task); decisions over time: probability "
+             f">= {THRESHOLD} for {DWELL} s; steady state: more than {STEADY} s after a true "
+             "change. Mean ± sd over seeds of the mean over the dataset's streams (Hamner: "
+             "7 subjects); wins: seeds in which lbfgs' steady-state accuracy is higher.", "",
+             "| dataset | solver | " + " | ".join(t for _, t in METRICS) + " | wins |",
+             "|---|---|" + "---|" * (len(METRICS) + 1)]
+    for dataset in dict.fromkeys(frame["dataset"]):
+        part = frame[frame["dataset"] == dataset]
+        per_seed = part.groupby(["solver", "seed"])[[c for c, _ in METRICS]].mean()
+        steady = per_seed["steady_accuracy"].unstack("solver")
+        wins = int((steady[SOLVERS[1]] > steady[SOLVERS[0]]).sum())
+        for solver in SOLVERS:
+            values = per_seed.loc[solver]
+            cells = [f"{values[c].mean():.3f} ± {values[c].std(ddof=1):.3f}"
+                     for c, _ in METRICS]
+            lines.append(f"| {dataset} | {solver} | " + " | ".join(cells) + " | "
+                         + (f"{wins} of {len(steady)}" if solver == SOLVERS[1] else "")
+                         + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--datasets", default="opencap,cmu,epic5,hamner",
+                        help="comma-separated scenarios (default: opencap,cmu,epic5,hamner)")
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default 5)")
+    parser.add_argument("--data-dir", type=Path, default=DEFAULT_DATA,
+                        help="folder holding the shared datasets")
+    parser.add_argument("--report-only", action="store_true",
+                        help="rewrite results.md from results.json")
+    args = parser.parse_args(argv)
+    path = HERE / "results.json"
+    if args.report_only:
+        if not path.exists():
+            parser.error(f"no {path.name} beside the script")
+        results = json.loads(path.read_text())
+    else:
+        datasets = args.datasets.split(",")
+        unknown = [d for d in datasets if d not in BENCHMARKS]
+        if unknown:
+            parser.error(f"unknown dataset(s) {unknown}; choose from {sorted(BENCHMARKS)}")
+        torch.set_num_threads(1)
+        start = time.perf_counter()
+        try:
+            streams = {d: benchmark_streams(d, args.data_dir) for d in datasets}
+        except FileNotFoundError as error:
+            parser.error(str(error))
+        cells = [(d, name, seed) for d in datasets for name in streams[d]
+                 for seed in range(args.seeds)]
+        first = cells[0]
+        check_handover_is_budget_free(streams[first[0]][first[1]], first[2])
+        records = []
+        for dataset, name, seed in tqdm(cells, desc="recogniser cells", unit="cell"):
+            stream = streams[dataset][name]
+            estimator, handed = fit_estimator(stream, seed, 1)
+            for solver in SOLVERS:
+                tick = time.perf_counter()
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", UserWarning)
+                    module = solve(estimator, handed.windows, handed.labels, solver,
+                                   seed + 104729)
+                seconds = time.perf_counter() - tick
+                records.append({"dataset": dataset, "stream": name, "seed": seed,
+                                "solver": solver, "solve_seconds": seconds,
+                                **score(estimator, module, stream,
+                                        BENCHMARKS[dataset].sampling_rate)})
+        results = {"meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d %H:%M"),
+                            "seeds": args.seeds, "seconds": time.perf_counter() - start},
+                   "records": records}
+        path.write_text(json.dumps(results, indent=1) + "\n")
+    text = render(results)
+    (HERE / "results.md").write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
