@@ -44,7 +44,13 @@ from skprospective._provenance import code_revision
 from skprospective.deploy import decide_modes
 from skprospective.estimators._engine import train_module
 from skprospective.estimators._recognizer import fit_logistic, new_recognizer
-from skprospective.evaluation import BENCHMARKS, benchmark_streams, mode_metrics, stitch_stream
+from skprospective.evaluation import (
+    BENCHMARKS,
+    benchmark_streams,
+    mode_metrics,
+    steady_state_mask,
+    stitch_stream,
+)
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
@@ -96,14 +102,6 @@ def solve(estimator, windows, labels, solver, seed):
     return module.eval()
 
 
-def steady_mask(task, rate, after=STEADY):
-    task = np.asarray(task, dtype=object)
-    since = np.zeros(len(task))
-    for i in range(1, len(task)):
-        since[i] = 0 if task[i] != task[i - 1] else since[i - 1] + 1 / rate
-    return since > after
-
-
 def score(estimator, module, stream, rate):
     X, _, task = stitch_stream(stream, repeats=2)
     own, estimator.recognizer_ = estimator.recognizer_, module
@@ -113,7 +111,7 @@ def score(estimator, module, stream, rate):
         estimator.recognizer_ = own
     labels = list(estimator.tasks_)
     per_window = np.array(labels, dtype=object)[proba.argmax(axis=1)]
-    steady = steady_mask(task, rate)
+    steady = steady_state_mask(task, rate, after=STEADY)
     switched = decide_modes(proba, labels, rate, threshold=THRESHOLD, dwell=DWELL)
     m = mode_metrics(task, switched, rate, labels=labels)
     return {"steady_accuracy": balanced_accuracy_score(task[steady].astype(str),

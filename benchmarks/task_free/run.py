@@ -33,7 +33,13 @@ from tqdm.auto import tqdm
 from skprospective import TaskIncrementalRegressor
 from skprospective._provenance import code_revision
 from skprospective.deploy import decide_modes
-from skprospective.evaluation import BENCHMARKS, benchmark_streams, mode_metrics, stitch_stream
+from skprospective.evaluation import (
+    BENCHMARKS,
+    benchmark_streams,
+    mode_metrics,
+    steady_state_mask,
+    stitch_stream,
+)
 from skprospective.metrics import r2, rmse
 
 HERE = Path(__file__).resolve().parent
@@ -49,15 +55,6 @@ def _fit(estimator, stream):
     return estimator
 
 
-def steady_mask(task, rate, after=STEADY):
-    """True on samples more than ``after`` seconds past the last change of task."""
-    task = np.asarray(task, dtype=object)
-    since = np.zeros(len(task))
-    for i in range(1, len(task)):
-        since[i] = 0 if task[i] != task[i - 1] else since[i - 1] + 1 / rate
-    return since > after
-
-
 def cell(dataset, stream_name, stream, seed, overrides):
     rate = BENCHMARKS[dataset].sampling_rate
     params = {"random_state": seed, **overrides}
@@ -69,7 +66,7 @@ def cell(dataset, stream_name, stream, seed, overrides):
     proba = model.predict_task_proba(X)
     per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
     switched = decide_modes(proba, model.tasks_, rate, threshold=THRESHOLD, dwell=DWELL)
-    steady = steady_mask(task, rate)
+    steady = steady_state_mask(task, rate, after=STEADY)
     row = {"dataset": dataset, "stream": stream_name, "seed": seed, "fit_seconds": seconds,
            "minutes": len(task) / rate / 60,
            "steady_accuracy": balanced_accuracy_score(task[steady].astype(str),

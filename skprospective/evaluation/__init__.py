@@ -13,7 +13,7 @@ from ._scenarios import BENCHMARKS, Benchmark, benchmark_streams, task_stream
 from ._shift import js_distance, plot_shift_trend, shift_trend
 from ._stability import lyapunov_exponents, stability_table
 from ._statistics import Comparison, compare, compare_many, stars
-from ._task_free import mode_metrics, stitch_stream, task_free_evaluation
+from ._task_free import mode_metrics, steady_state_mask, stitch_stream, task_free_evaluation
 
 __all__ = [
     "BENCHMARKS",
@@ -33,6 +33,7 @@ __all__ = [
     "js_distance",
     "lyapunov_exponents",
     "mode_metrics",
+    "steady_state_mask",
     "noise_sweep",
     "plot_robustness",
     "plot_shift_trend",

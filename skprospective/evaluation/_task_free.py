@@ -9,7 +9,7 @@ from sklearn.metrics import balanced_accuracy_score, confusion_matrix
 
 from ..metrics import r2, rmse
 
-__all__ = ["mode_metrics", "stitch_stream", "task_free_evaluation"]
+__all__ = ["mode_metrics", "steady_state_mask", "stitch_stream", "task_free_evaluation"]
 
 
 def stitch_stream(stream, *, order=None, repeats=1):
@@ -63,6 +63,44 @@ def stitch_stream(stream, *, order=None, repeats=1):
 def _changes(labels):
     labels = np.asarray(labels, dtype=object)
     return np.flatnonzero(labels[1:] != labels[:-1]) + 1
+
+
+def steady_state_mask(task, sample_rate, *, after=0.3):
+    """True on the samples more than ``after`` seconds past the last change of task (or the start).
+
+    Where mode recognition is scored in steady state: the windows just after a change
+    still hold the previous activity.
+
+    Parameters
+    ----------
+    task : array-like of shape (n_samples,)
+        The true task of each sample, in time order.
+    sample_rate : float
+        Samples per second.
+    after : float, default=0.3
+        Seconds after a change that are not steady state (the delay a mode switch is
+        allowed).
+
+    Returns
+    -------
+    steady : ndarray of shape (n_samples,), dtype bool
+
+    Examples
+    --------
+    >>> steady_state_mask(["walk"] * 4 + ["stairs"] * 4, sample_rate=10, after=0.15).tolist()
+    [False, False, True, True, False, False, True, True]
+    """
+    task = np.asarray(task, dtype=object)
+    if task.ndim != 1:
+        raise ValueError(f"task must be 1-D, got shape {task.shape}.")
+    if not sample_rate > 0:
+        raise ValueError(f"sample_rate must be positive, got {sample_rate}.")
+    # Seconds since the start of the current task's stretch (the recording's start
+    # counts as a change: its first windows are padded, not steady either).
+    since = np.zeros(len(task))
+    for i in range(1, len(task)):
+        since[i] = 0 if task[i] != task[i - 1] else since[i - 1] + 1 / sample_rate
+    return since > after
 
 
 def mode_metrics(true, decided, sample_rate, *, labels=None):

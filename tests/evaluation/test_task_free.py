@@ -2,9 +2,17 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from skprospective import TaskIncrementalRegressor
-from skprospective.evaluation import mode_metrics, stitch_stream, task_free_evaluation, task_stream
+from skprospective.evaluation import (
+    mode_metrics,
+    steady_state_mask,
+    stitch_stream,
+    task_free_evaluation,
+    task_stream,
+)
 
 
 def test_metrics_of_a_hand_made_sequence():
@@ -23,6 +31,26 @@ def test_metrics_of_a_hand_made_sequence():
     assert m["confusion"].loc["walk", "stairs"] == 20
     assert m["confusion"].loc["stairs", "stairs"] == 17
     assert m["balanced_accuracy"] == pytest.approx(np.mean([18 / 40, 17 / 20]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(labels=st.lists(st.sampled_from("abc"), min_size=1, max_size=80),
+       rate=st.sampled_from([10.0, 60.0, 100.0]), k=st.integers(0, 12))
+def test_steady_state_starts_after_the_given_seconds_past_each_change(labels, rate, k):
+    after = (k + 0.5) / rate  # between two samples, so rounding cannot decide
+    steady = steady_state_mask(labels, rate, after=after)
+    last_change = 0
+    for i in range(len(labels)):
+        if i and labels[i] != labels[i - 1]:
+            last_change = i
+        assert steady[i] == ((i - last_change) / rate > after), i
+
+
+def test_steady_state_mask_refuses_bad_input():
+    with pytest.raises(ValueError, match="sample_rate"):
+        steady_state_mask(["a", "b"], 0)
+    with pytest.raises(ValueError, match="1-D"):
+        steady_state_mask([["a", "b"]], 10)
 
 
 def test_perfect_decisions_score_perfectly():
