@@ -125,8 +125,8 @@ def plot(frame, path):
             ax.set_ylabel("closed-loop RMSE (deg)")
             ax.grid(alpha=0.3)
     axes[0, -1].legend(fontsize=7, loc="upper left")
-    fig.suptitle("Closed-loop error against rollout step, mean over tasks and seeds: a curve "
-                 "that stays low kept the loop stable")
+    fig.suptitle("Closed-loop error against rollout step, mean over tasks and seeds:\n"
+                 "a curve that stays low kept the loop stable")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -203,8 +203,12 @@ def render(runs):
              "section per recorded budget. Interpretation: `README.md`.", ""]
     for budget in order:
         lines += render_run(runs[budget], budget)
+    # The figure is the default-budget run's once it is recorded (see main).
+    shown = "default" if "default" in runs else order[0]
+    sensing = ", ".join(runs[shown]["meta"].get("sensing", SENSING))
     lines += ["![closed-loop error by step](closed_loop_error.png)", "",
-              f"Closed-loop error by rollout step: the {order[0]} budget's run.", ""]
+              f"Closed-loop error by rollout step: the {shown} budget's run ({sensing} "
+              "sensing).", ""]
     return "\n".join(lines)
 
 
