@@ -27,8 +27,7 @@ entry of its budget; ``results.md`` shows every recorded run):
 
 Run: ``python benchmarks/closed_loop/run.py [--budget reduced|default] [--seeds 10]
 [--jobs 2] [--horizons 10] [--couplings kinematic,structured,g] [--sensing onboard,full]``
-(``--report-only``
-re-renders from results.json). Writes ``results.json``, ``results.md`` and
+(``--report-only`` re-renders from results.json). Writes ``results.json``, ``results.md`` and
 ``closed_loop_error.png`` (the default-budget run's curves when it is recorded).
 """
 

@@ -43,7 +43,7 @@ from skprospective import TaskIncrementalRegressor
 from skprospective._provenance import code_revision
 from skprospective.deploy import decide_modes
 from skprospective.estimators._engine import train_module
-from skprospective.estimators._recognizer import fit_logistic, new_recognizer
+from skprospective.estimators._recognizer import class_weights, fit_logistic, new_recognizer
 from skprospective.evaluation import (
     BENCHMARKS,
     benchmark_streams,
@@ -87,8 +87,7 @@ def fit_estimator(stream, seed, max_epochs):
 def solve(estimator, windows, labels, solver, seed):
     """A summary recogniser fitted on ``windows`` by ``solver`` (weights as the estimator's)."""
     n_tasks = len(estimator.tasks_)
-    counts = torch.bincount(labels, minlength=n_tasks).double()
-    weight = (counts.sum() / (n_tasks * counts.clamp(min=1))).float()
+    weight = class_weights(labels, n_tasks)
     torch.manual_seed(seed)
     module = new_recognizer(estimator, "summary", n_tasks)
     inputs = module.fit_scaling(windows)

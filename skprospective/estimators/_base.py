@@ -122,8 +122,9 @@ BASE_PARAMETERS = """\
     recognizer_epochs : int, default=60
         Training epochs of a network recogniser (``"features"``, ``"windows"``) after
         each task (its own early stopping may end them sooner); the ``"summary"``
-        recogniser is solved exactly and does not use it. 20 left the feature classifier unsure (accuracy 0.72) on two
-        modes that one sensor's level tells apart, where 60 reached 1.0
+        recogniser is solved exactly and does not use it. 20 left the feature classifier
+        unsure (accuracy 0.72) on two modes that one sensor's level tells apart, where 60
+        reached 1.0
         (``tests/evaluation/test_task_free.py`` is that stream).
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through

@@ -42,6 +42,13 @@ def new_recognizer(estimator, kind, n_tasks):
     return module
 
 
+def class_weights(labels, n_tasks):
+    """Inverse-frequency weight of each task (0 for a task without samples), float32."""
+    counts = torch.bincount(labels, minlength=n_tasks).double()
+    return torch.where(counts > 0, counts.sum() / (n_tasks * counts.clamp(min=1)),
+                       torch.zeros_like(counts)).float()
+
+
 def fit_recognizer(estimator, windows, labels, seed):
     """A new recogniser trained on ``windows`` (scaled) and their task indices.
 
@@ -54,9 +61,7 @@ def fit_recognizer(estimator, windows, labels, seed):
         return None
     n_tasks = len(estimator.tasks_)
     labels = torch.as_tensor(labels, dtype=torch.long)
-    counts = torch.bincount(labels, minlength=n_tasks).double()
-    weight = torch.where(counts > 0, counts.sum() / (n_tasks * counts.clamp(min=1)),
-                         torch.zeros_like(counts)).float()
+    weight = class_weights(labels, n_tasks)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         module = new_recognizer(estimator, kind, n_tasks)
