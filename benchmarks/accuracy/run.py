@@ -68,6 +68,11 @@ VARIANTS = {
     "new+pool_validation": ({"rehearsal_pool": "validation"}, {}),
     "new+prospective_shared": ({}, {"prospective": {"budget": "shared"}}),
     "new+prospective_always": ({}, {"prospective": {"imagine_if": "always"}}),
+    # Training stability on short tasks (OpenCap's last task, drop jump, has 410 training
+    # samples: 82 of them decide early stopping).
+    "new+patience30": ({"patience": 30}, {}),
+    "new+epochs60": ({"max_epochs": 60}, {}),
+    "new+min_steps2000": ({"min_steps": 2000}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
