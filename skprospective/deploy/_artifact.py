@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ..nn import FeedForwardHead
+from ..nn import FeedForwardHead, FoldedSummaryClassifier, SummaryClassifier
 
 #: The ``format=`` choices of :func:`export_model`.
 FORMATS = ("onnx", "pt2")
@@ -56,7 +56,11 @@ class _AllTasks(nn.Module):
         super().__init__()
         network = copy.deepcopy(network).eval().requires_grad_(False)
         self.recognizer = None
-        if recognizer is not None:
+        if isinstance(recognizer, SummaryClassifier):
+            # The same logits in fewer graph operations, the chosen tasks' columns only.
+            self.recognizer = FoldedSummaryClassifier(recognizer, task_indices).eval()
+            self.recognizer_columns = None
+        elif recognizer is not None:
             self.recognizer = copy.deepcopy(recognizer).eval().requires_grad_(False)
             self.register_buffer("recognizer_columns",
                                  torch.as_tensor([int(i) for i in task_indices]))
@@ -121,7 +125,9 @@ class _AllTasks(nn.Module):
             logits = self.recognizer(x)
         else:  # "features": a task-free backbone (the estimator never pairs it with PNN)
             logits = self.recognizer(z)
-        return angles, torch.softmax(logits[:, self.recognizer_columns], dim=1)
+        if self.recognizer_columns is not None:
+            logits = logits[:, self.recognizer_columns]
+        return angles, torch.softmax(logits, dim=1)
 
 
 def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto",

@@ -11,7 +11,12 @@ from ._inference import InferenceModule
 from ._lstm import LSTMBackbone
 from ._mlp import LinearBackbone, MLPBackbone
 from ._pnn import LATERALS, ProgressiveColumns
-from ._recognizer import FeatureClassifier, SummaryClassifier, WindowClassifier
+from ._recognizer import (
+    FeatureClassifier,
+    FoldedSummaryClassifier,
+    SummaryClassifier,
+    WindowClassifier,
+)
 from ._sizing import backbone_parameter_table, count_parameters, size_backbone
 from ._tcn import TCNBackbone
 from ._transformer import TransformerBackbone
@@ -23,6 +28,7 @@ __all__ = [
     "DynamicsModel",
     "FeatureClassifier",
     "FeedForwardHead",
+    "FoldedSummaryClassifier",
     "InferenceModule",
     "LSTMBackbone",
     "LinearBackbone",

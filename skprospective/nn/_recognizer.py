@@ -191,4 +191,74 @@ class SummaryClassifier(nn.Module):
         return self.out((window_statistics(windows) - self.stat_mean) / self.stat_scale)
 
 
-__all__ = ["FeatureClassifier", "SummaryClassifier", "WindowClassifier"]
+class FoldedSummaryClassifier(nn.Module):
+    """A fitted :class:`SummaryClassifier` rewritten for one inference step per sample.
+
+    The same logits (up to float32 rounding) with fewer operations, because a device
+    artifact runs every operation once per control tick and each costs a fixed overhead
+    in onnxruntime (about 5 µs on this project's test machine,
+    ``benchmarks/task_free_latency/results.md``): the standardisation and the window
+    length are folded into the linear layer, only the logits of the chosen tasks are
+    kept.
+
+    Parameters
+    ----------
+    classifier : SummaryClassifier
+        The fitted recogniser (left unchanged).
+    columns : sequence of int or None, default=None
+        The tasks (logit columns) to keep, in order; None keeps all.
+
+    Examples
+    --------
+    >>> import torch
+    >>> module = SummaryClassifier(3, 4)
+    >>> _ = module.fit_scaling(torch.randn(50, 16, 3))
+    >>> windows = torch.randn(5, 16, 3)
+    >>> folded = FoldedSummaryClassifier(module, columns=[2, 0])
+    >>> torch.allclose(folded(windows), module(windows)[:, [2, 0]], atol=1e-5)
+    True
+    """
+
+    reads_windows = True
+
+    def __init__(self, classifier, columns=None):
+        super().__init__()
+        n_stats = classifier.stat_mean.numel()
+        weight = classifier.out.weight.detach().double()
+        bias = classifier.out.bias.detach().double()
+        if columns is not None:
+            index = torch.as_tensor([int(c) for c in columns])
+            weight, bias = weight[index], bias[index]
+        # logits = W (s - mean) / scale + b  =  (W / scale) s + (b - (W / scale) mean)
+        weight = weight / classifier.stat_scale.double()
+        bias = bias - weight @ classifier.stat_mean.double()
+        self.n_features = n_stats // 5
+        self.register_buffer("weight", weight.T.float().contiguous())  # (5 F, n_columns)
+        self.register_buffer("bias", bias.float())
+        self.eps = 1e-6
+
+    def forward(self, windows):
+        """Task logits of the kept columns.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Scaled causal windows.
+
+        Returns
+        -------
+        logits : Tensor of shape (batch, n_columns)
+        """
+        length = windows.shape[1]
+        mean = windows.mean(dim=1, keepdim=True)
+        centred = windows - mean
+        sd = torch.sqrt((centred * centred).mean(dim=1, keepdim=True) + self.eps)
+        stats = torch.cat([mean, sd, windows[:, length - 1:], windows.amin(dim=1, keepdim=True),
+                           windows.amax(dim=1, keepdim=True)], dim=1)  # (batch, 5, F)
+        # addmm: one Gemm in ONNX instead of MatMul and Add.
+        return torch.addmm(self.bias, stats.reshape(stats.shape[0], 5 * self.n_features),
+                           self.weight)
+
+
+__all__ = ["FeatureClassifier", "FoldedSummaryClassifier", "SummaryClassifier",
+           "WindowClassifier"]
