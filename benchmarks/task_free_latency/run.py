@@ -10,8 +10,9 @@ Variants, interleaved in rounds (the order reversed every other round) so that l
 other processes hits them alike: ``StreamingPredictor.step`` with a fixed task on the
 artifact without recogniser (the baseline), the same on an artifact with a recogniser
 (the graph also computes the probabilities), and ``task="auto"`` on it (probabilities
-plus the ``ModeSwitcher`` decision and the switch smoothing); the eager estimator with a
-fixed task and with ``task="auto"``. Target (task-free issue): the recogniser adds at
+plus the ``ModeSwitcher`` decision and the switch smoothing), and ``task="auto"`` with
+the recogniser every 50 ms (``ModeSwitcher(period=0.05)``: the heads alone run on the
+steps in between); the eager estimator with a fixed task and with ``task="auto"``. Target (task-free issue): the recogniser adds at
 most 20 % to the median step.
 
 Run: ``python benchmarks/task_free_latency/run.py`` (about 3 minutes; run it alone on the
@@ -36,6 +37,8 @@ TASKS = ["walking", "walking_toe_in", "walking_toe_out", "walking_trunk_sway",
 
 
 KINDS = ("summary", "features")  # the default recogniser first
+#: ModeSwitcher(period=) of the periodic variants: seconds between two recognitions.
+PERIOD = 0.05
 
 
 def fitted_model(recognizer):
@@ -80,6 +83,12 @@ def predictors(models, rate, folder):
             StreamingPredictor.from_artifact(path, task="auto", switcher=switching))
         variants[f"eager, task='auto', all heads + {kind} recogniser + switcher"] = (
             StreamingPredictor(est, task="auto", switcher=switching))
+        if kind == "summary":  # the recogniser every PERIOD s, the heads alone in between
+            periodic = {**switching, "period": PERIOD}
+            variants[f"ONNX, task='auto', {kind} recogniser every {PERIOD * 1e3:.0f} ms"] = (
+                StreamingPredictor.from_artifact(path, task="auto", switcher=periodic))
+            variants[f"eager, task='auto', {kind} recogniser every {PERIOD * 1e3:.0f} ms"] = (
+                StreamingPredictor(est, task="auto", switcher=periodic))
     return variants, sizes
 
 
@@ -99,7 +108,7 @@ def bench(variants, X, rounds, per_round, warmup=200):
                 t = clock()
                 p.step(x)
                 times[name].append(clock() - t)
-    return {name: {"median_us": float(np.median(t) * 1e6),
+    return {name: {"median_us": float(np.median(t) * 1e6), "mean_us": float(np.mean(t) * 1e6),
                    "p99_us": float(np.percentile(t, 99) * 1e6), "n": len(t)}
             for name, t in times.items()}
 
@@ -116,14 +125,25 @@ def markdown(results):
              "estimators in turn. ONNX artifact "
              + ", ".join(f"{size / 1e3:.0f} kB {name}" for name, size in meta["sizes"].items())
              + ".", "",
-             "| step | median (µs) | p99 (µs) | vs the same runtime's fixed task |",
-             "|---|---|---|---|"]
+             "| step | median (µs) | mean (µs) | p99 (µs) | median vs the same runtime's "
+             "fixed task | mean vs fixed task |", "|---|---|---|---|---|---|"]
     for name, row in lat.items():
-        base = base_onnx if name.startswith("ONNX") else base_eager
-        lines.append(f"| {name} | {row['median_us']:.0f} | {row['p99_us']:.0f} | "
-                     f"{row['median_us'] / base:.2f}× |")
+        onnx = name.startswith("ONNX")
+        base = base_onnx if onnx else base_eager
+        base_mean = lat["ONNX, fixed task, no recogniser in the graph" if onnx
+                        else "eager, fixed task"].get("mean_us")
+        mean = row.get("mean_us")
+        lines.append(f"| {name} | {row['median_us']:.0f} | "
+                     + ("–" if mean is None else f"{mean:.0f}") + f" | {row['p99_us']:.0f} | "
+                     f"{row['median_us'] / base:.2f}× | "
+                     + ("–" if mean is None else f"{mean / base_mean:.2f}×") + " |")
     lines += ["", "Target: task-free streaming adds at most 20 % to the median step "
-              "(ratio ≤ 1.20 for `task='auto'`)."]
+              "(ratio ≤ 1.20 for `task='auto'`). With a recognition period "
+              f"(`ModeSwitcher(period={PERIOD})`) the recogniser runs on one step in "
+              + (f"{round(PERIOD * meta['rate'])} (OpenCap: {meta['rate']:g} Hz)"
+                 if "rate" in meta else f"every {PERIOD:g} s")
+              + " and the heads alone on the others, so the median step is a heads-only "
+              "step; the mean and the p99 say what the recognition steps cost."]
     return "\n".join(lines) + "\n"
 
 
@@ -148,7 +168,7 @@ def main(argv=None):
     results = {"meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d %H:%M"),
                         "machine": f"{os.cpu_count()} cores, {platform.machine()}",
                         "load_start": load_start, "load_end": os.getloadavg()[0],
-                        "sizes": sizes, "recognizers": list(KINDS)},
+                        "sizes": sizes, "recognizers": list(KINDS), "rate": float(rate)},
                "latency": latency}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.json").write_text(json.dumps(results, indent=1) + "\n")

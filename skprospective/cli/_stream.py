@@ -55,6 +55,9 @@ def register(subparsers):
                     "switch (default 0.1)")
     io.add_argument("--mode-threshold", type=float, default=0.8,
                     help="--task auto: recogniser probability a new mode needs (default 0.8)")
+    io.add_argument("--mode-period", type=float, default=None,
+                    help="--task auto: seconds between two runs of the recogniser (default: "
+                    "every sample); the heads alone run in between")
     io.add_argument("--trace", action="store_true",
                     help="deprecated: run a TorchScript-traced module (model files only); "
                     "export an artifact instead")
@@ -106,7 +109,8 @@ def run(args):
     switcher = None
     if args.task == "auto":  # decisions over time at the loop's rate, no faster than the joint
         switcher = {"sample_rate": args.rate, "max_rate": min(args.max_rate),
-                    "dwell": args.mode_dwell, "threshold": args.mode_threshold}
+                    "dwell": args.mode_dwell, "threshold": args.mode_threshold,
+                    "period": args.mode_period}
     predictor = load_predictor(args.model, args.task, trace=args.trace, threads=args.threads,
                                switcher=switcher)
     samples = read_samples(args.data, predictor)

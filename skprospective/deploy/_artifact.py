@@ -468,17 +468,28 @@ def _check_metadata(meta, path):
     return meta
 
 
-def onnx_session(path, threads=1):
+def onnx_session(path, threads=1, outputs=None):
     """An onnxruntime session for a single sample stream, and the artifact's metadata.
 
     One intra-op and one inter-op thread, sequential execution, every graph
-    optimisation: the lowest latency for batch-1 steps.
+    optimisation: the lowest latency for batch-1 steps. ``outputs`` keeps only those
+    graph outputs, and onnxruntime then leaves out every operation that only the others
+    need (it needs the ``onnx`` package to rewrite the graph: ImportError without it).
     """
     try:
         import onnxruntime as ort
     except ImportError:
         raise ImportError("Running an ONNX artifact needs onnxruntime: pip install "
                           "'skprospective[deploy]'") from None
+    model = str(path)
+    if outputs is not None:
+        import onnx
+
+        proto = onnx.load(model)
+        kept = [o for o in proto.graph.output if o.name in outputs]
+        del proto.graph.output[:]
+        proto.graph.output.extend(kept)
+        model = proto.SerializeToString()
     options = ort.SessionOptions()
     options.intra_op_num_threads = int(threads)
     options.inter_op_num_threads = 1
@@ -486,7 +497,7 @@ def onnx_session(path, threads=1):
     options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     options.log_severity_level = 3  # errors only
     try:
-        session = ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+        session = ort.InferenceSession(model, options, providers=["CPUExecutionProvider"])
     except Exception as error:  # onnxruntime raises its own classes (InvalidProtobuf, Fail)
         raise ValueError(f"{path} is not a readable ONNX model: "
                          f"{str(error).splitlines()[0] if str(error) else type(error).__name__}"

@@ -37,6 +37,14 @@ class ModeSwitcher:
         once.
     initial : label or None, default=None
         The mode before the first sample; None takes the first sample's most likely mode.
+    period : float or None, default=None
+        Seconds between two runs of the recogniser (rounded to whole samples); None runs
+        it on every sample. In between, :meth:`update` takes ``None`` and the last
+        probabilities hold, so ``threshold`` and ``dwell`` keep their meaning; a switch
+        comes up to one period later. :class:`StreamingPredictor` then runs only the
+        task heads on the samples in between (``benchmarks/task_free_latency/``
+        measures what it saves). Prosthesis intent recognisers commonly decide every
+        few tens of milliseconds, while the joint is commanded at the full rate.
 
     Attributes
     ----------
@@ -44,6 +52,10 @@ class ModeSwitcher:
         The active mode (None before the first sample when ``initial`` is None).
     n_switches : int
         Switches made since the last :meth:`reset`.
+    period_samples : int
+        Samples from one run of the recogniser to the next (1 without ``period``).
+    due : bool
+        Whether the next sample is one the recogniser runs on.
 
     Examples
     --------
@@ -55,7 +67,7 @@ class ModeSwitcher:
     """
 
     def __init__(self, labels, sample_rate, *, threshold=0.8, dwell=0.1, max_rate=None,
-                 initial=None):
+                 initial=None, period=None):
         self.labels = list(labels)
         if len(self.labels) < 1:
             raise ValueError("labels must name at least one mode.")
@@ -67,6 +79,8 @@ class ModeSwitcher:
             raise ValueError(f"dwell must be >= 0 seconds, got {dwell}.")
         if max_rate is not None and not np.all(np.asarray(max_rate) > 0):
             raise ValueError(f"max_rate must be positive or None, got {max_rate}.")
+        if period is not None and not period > 0:
+            raise ValueError(f"period must be positive seconds or None, got {period}.")
         if initial is not None and initial not in self.labels:
             raise ValueError(f"initial mode {initial!r} is not one of {self.labels}.")
         self.sample_rate = float(sample_rate)
@@ -74,6 +88,8 @@ class ModeSwitcher:
         self.dwell = float(dwell)
         self.max_rate = max_rate
         self.initial = initial
+        self.period = period
+        self.period_samples = 1 if period is None else max(1, round(period * self.sample_rate))
         # The sample that completes the dwell time switches (at least that one sample).
         self.dwell_samples = max(1, math.ceil(self.dwell * self.sample_rate - 1e-9))
         self._shape = (len(self.labels),)
@@ -94,15 +110,23 @@ class ModeSwitcher:
         self._count = 0
         self._offset = None  # the switch offset, only while it is non-zero
         self._switched = False
+        self._held = None  # the last probabilities, as Python floats
+        self._tick = 0  # samples since the reset
         return self
+
+    @property
+    def due(self):
+        """Whether the next sample is one the recogniser runs on (every ``period``)."""
+        return self._tick % self.period_samples == 0
 
     def update(self, proba):
         """Take one sample's task probabilities; return the mode to use for it.
 
         Parameters
         ----------
-        proba : array-like of shape (n_modes,)
-            The recogniser's probabilities, in the order of ``labels``.
+        proba : array-like of shape (n_modes,) or None
+            The recogniser's probabilities, in the order of ``labels``; None holds the
+            last ones (a sample between two runs of the recogniser, see ``period``).
 
         Returns
         -------
@@ -111,13 +135,20 @@ class ModeSwitcher:
         """
         # Called once per control tick: plain Python floats, no temporary arrays.
         self._switched = False
-        proba = np.asarray(proba)
-        if proba.shape != self._shape:
-            proba = proba.ravel()
+        self._tick += 1
+        if proba is None:
+            if self._held is None:
+                raise ValueError("update(None) holds the last probabilities, but there are "
+                                 "none yet: pass the first sample's.")
+            values = self._held
+        else:
+            proba = np.asarray(proba)
             if proba.shape != self._shape:
-                raise ValueError(f"Expected {len(self.labels)} probabilities, got shape "
-                                 f"{proba.shape}.")
-        values = proba.tolist()
+                proba = proba.ravel()
+                if proba.shape != self._shape:
+                    raise ValueError(f"Expected {len(self.labels)} probabilities, got shape "
+                                     f"{proba.shape}.")
+            values = self._held = proba.tolist()
         if not math.isfinite(math.fsum(values)):
             self._candidate, self._count = None, 0  # no evidence: hold the mode
             return self.mode
@@ -148,8 +179,8 @@ class ModeSwitcher:
 
         Parameters
         ----------
-        proba : array-like of shape (n_modes,)
-            The recogniser's probabilities for this sample.
+        proba : array-like of shape (n_modes,) or None
+            The recogniser's probabilities for this sample; None holds the last ones.
         head_outputs : array-like of shape (n_modes,) or (n_modes, n_outputs)
             Every head's prediction for this sample, in the order of ``labels``.
 
@@ -183,7 +214,8 @@ class ModeSwitcher:
         return mode, current
 
 
-def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initial=None):
+def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initial=None,
+                 period=None):
     """The batch equivalent of :class:`ModeSwitcher`: the active mode of every sample.
 
     Parameters
@@ -200,6 +232,9 @@ def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initia
         Seconds; see :class:`ModeSwitcher`.
     initial : label or None, default=None
         See :class:`ModeSwitcher`.
+    period : float or None, default=None
+        Seconds; see :class:`ModeSwitcher`. Only the rows of the samples the recogniser
+        runs on are read (the first, then every ``period``), as in a stream.
 
     Returns
     -------
@@ -214,9 +249,11 @@ def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initia
     ['walk', 'walk', 'walk', 'walk', 'stairs']
     """
     switcher = ModeSwitcher(labels, sample_rate, threshold=threshold, dwell=dwell,
-                            initial=initial)
+                            initial=initial, period=period)
     proba = np.asarray(proba, dtype=float)
     if proba.ndim != 2 or proba.shape[1] != len(switcher.labels):
         raise ValueError(f"proba must have shape (n_samples, {len(switcher.labels)}), got "
                          f"{proba.shape}.")
-    return np.array([switcher.update(row) for row in proba], dtype=object)
+    every = switcher.period_samples
+    return np.array([switcher.update(row if i % every == 0 else None)
+                     for i, row in enumerate(proba)], dtype=object)

@@ -150,6 +150,7 @@ class StreamingPredictor:
             self._all = _EagerRunner(estimator).bind(self._rows, self._views,
                                                      len(self.tasks_), self.n_outputs_)
         self._init_switcher(switcher, None)
+        self._init_heads(lambda: _EagerRunner(estimator, recognizer=False))
         self.set_task(task)
         # Build (and trace) every task's module now: a switch inside the loop is then free.
         for other in getattr(estimator, "tasks_", ()):
@@ -231,6 +232,9 @@ class StreamingPredictor:
         self.has_recognizer = bool(meta.get("recognizer"))
         self._all = self._runner if self.has_recognizer else None
         self._init_switcher(switcher, meta.get("sampling_rate_hz"))
+        if kind == "onnx":
+            # torch.export programs keep one graph: the probabilities come every step.
+            self._init_heads(lambda: _heads_only_onnx(path, threads))
         self.set_task(task)
         return self
 
@@ -251,6 +255,7 @@ class StreamingPredictor:
         self.has_recognizer = False
         self.switcher = None
         self._all = None
+        self._heads = None  # every head without the recogniser, between two recognitions
 
     def _init_switcher(self, switcher, sampling_rate):
         from ._modes import ModeSwitcher
@@ -267,6 +272,16 @@ class StreamingPredictor:
         elif self.has_recognizer and sampling_rate:
             switcher = ModeSwitcher(self.tasks_, sample_rate=sampling_rate)
         self.switcher = switcher
+
+    def _init_heads(self, make_runner):
+        """With a switcher ``period``: a runner of the heads alone for the samples between
+        two runs of the recogniser (None where the runtime cannot leave it out)."""
+        if self.has_recognizer and self.switcher is not None \
+                and self.switcher.period_samples > 1:
+            runner = make_runner()
+            if runner is not None:
+                self._heads = runner.bind(self._rows, self._views, len(self.tasks_),
+                                          self.n_outputs_)
 
     def set_task(self, task):
         """Switch the task head for the next steps; the window of past samples is kept.
@@ -420,8 +435,14 @@ class StreamingPredictor:
                 self._rows[h] = x
                 self._rows[h + w] = x
         if self.auto:
-            heads, self._proba = self._all.run_all(self._head)
-            _, y = self.switcher.step(self._proba, heads)
+            due = self.switcher.due
+            if due or self._heads is None:
+                heads, proba = self._all.run_all(self._head)
+                if due:  # a copy with a period: the runner's buffer may change in between
+                    self._proba = proba if self.switcher.period_samples == 1 else proba.copy()
+                _, y = self.switcher.step(proba if due else None, heads)
+            else:  # between two runs of the recogniser: its last probabilities hold
+                _, y = self.switcher.step(None, self._heads.run_heads(self._head))
         elif self._runner is not None:
             y = self._runner.run(self._head)  # a view of the runner's output buffer
         else:
@@ -552,6 +573,23 @@ class _OnnxRunner:
         self.session.run_with_iobinding(self.bindings[head])
         return self.output[0], self.proba[0]
 
+    def run_heads(self, head):
+        """Every head's output ``(n_tasks, n_outputs)``."""
+        self.session.run_with_iobinding(self.bindings[head])
+        return self.output[0]
+
+
+def _heads_only_onnx(path, threads):
+    """An :class:`_OnnxRunner` of the artifact's graph without the recogniser (None when
+    the ``onnx`` package, which prunes it, is not installed)."""
+    from ._artifact import OUTPUT_NAME, onnx_session
+
+    try:
+        session, _ = onnx_session(path, threads=threads, outputs=[OUTPUT_NAME])
+    except ImportError:
+        return None
+    return _OnnxRunner(session)
+
 
 class _ExportRunner:
     """The torch.export program's graph, called with its lifted weights (no pytree wrapper)."""
@@ -582,18 +620,22 @@ class _ExportRunner:
             angles, proba = self.forward(self.views[head])
         return angles[0].numpy(), proba[0].numpy()
 
+    def run_heads(self, head):
+        with torch.inference_mode():
+            return _first(self.forward(self.views[head]))[0].numpy()
+
 
 class _EagerRunner(_ExportRunner):
     """Every head and the recogniser of a fitted estimator, eager (for ``task="auto"``)."""
 
     runtime = "eager"
 
-    def __init__(self, estimator):
+    def __init__(self, estimator, recognizer=True):
         from ._artifact import _SCALING, _AllTasks
 
         self.forward = _AllTasks(estimator.module_, range(len(estimator.tasks_)),
                                  [getattr(estimator, n) for n in _SCALING],
-                                 estimator.recognizer_).eval()
+                                 estimator.recognizer_ if recognizer else None).eval()
 
 
 def _first(output):

@@ -123,7 +123,8 @@ def test_stream_task_free_sends_the_recognised_mode(model_file, artifact_file, s
     np.save(data, series[0])
     path = model_file if which == "model" else artifact_file
     argv = ["stream", "--model", str(path), "--data", str(data), "--task", "auto",
-            "--mode-dwell", "0.02", "--rate", "500", "--duration", "0.2",
+            "--mode-dwell", "0.02", "--mode-period", "0.01", "--rate", "500",
+            "--duration", "0.2",
             "--channel", channel, "--lower", "0,-5", "--upper", "60,15",
             "--max-rate", "300,200"]
     with CANReceiver(channel=channel, modes=["walk", "stairs"]) as rx:
@@ -152,3 +153,7 @@ def test_stream_task_free_errors_are_one_line(knee_ankle_model, series, tmp_path
                  *common]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "dwell" in err
+    assert main(["stream", "--model", str(model), "--task", "auto", "--mode-period", "0",
+                 *common]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "period" in err

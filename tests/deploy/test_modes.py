@@ -88,6 +88,7 @@ def test_without_max_rate_the_head_switches_at_once():
 @pytest.mark.parametrize("kwargs, match", [
     ({"sample_rate": 0}, "sample_rate"), ({"threshold": 0}, "threshold"),
     ({"dwell": -1}, "dwell"), ({"max_rate": 0}, "max_rate"), ({"initial": "run"}, "initial"),
+    ({"period": 0}, "period"), ({"period": -0.05}, "period"),
 ])
 def test_bad_parameters_are_clear_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -99,3 +100,36 @@ def test_wrong_number_of_probabilities_is_a_clear_error():
         ModeSwitcher(LABELS, 100).update([0.5, 0.5])
     with pytest.raises(ValueError, match="shape"):
         decide_modes(np.ones((4, 2)) / 2, LABELS, 100)
+
+
+@settings(max_examples=100, deadline=None)
+@given(runs=RUNS, every=st.integers(1, 7), dwell_samples=st.integers(0, 6))
+def test_a_period_holds_the_last_probabilities_in_between(runs, every, dwell_samples):
+    """With ``period`` only every ``every``-th row is read and it holds until the next:
+    the same decisions as on the held probabilities without a period."""
+    proba = _proba(runs)
+    rate = 100.0
+    held = proba[(np.arange(len(proba)) // every) * every]
+    kwargs = {"threshold": 0.8, "dwell": dwell_samples / rate}
+    with_period = decide_modes(proba, LABELS, rate, period=every / rate, **kwargs)
+    assert list(with_period) == list(decide_modes(held, LABELS, rate, **kwargs))
+    # Rows between two recognitions are never read.
+    noisy = proba.copy()
+    noisy[np.arange(len(proba)) % every != 0] = np.nan
+    assert list(decide_modes(noisy, LABELS, rate, period=every / rate, **kwargs)) \
+        == list(with_period)
+
+
+def test_the_switcher_says_when_the_recogniser_is_due():
+    switcher = ModeSwitcher(LABELS, 250, period=0.02)  # 5 samples
+    assert switcher.period_samples == 5
+    due = []
+    for _ in range(12):
+        due.append(switcher.due)
+        switcher.update([1, 0, 0] if switcher.due else None)
+    assert due == [i % 5 == 0 for i in range(12)]
+    assert ModeSwitcher(LABELS, 250).period_samples == 1
+    switcher.reset()
+    assert switcher.due
+    with pytest.raises(ValueError, match="none yet"):
+        switcher.update(None)

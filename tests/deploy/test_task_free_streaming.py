@@ -76,6 +76,35 @@ def test_auto_stream_equals_the_batch_decisions(modes_model, stitched):
     assert predictor.switcher.n_switches == int(np.sum(decided[1:] != decided[:-1]))
 
 
+@pytest.mark.parametrize("fmt", [None, "onnx", "pt2"])
+def test_a_recognition_period_streams_as_its_batch_decisions(modes_model, stitched, tmp_path,
+                                                             fmt):
+    """``period``: the recogniser runs every fourth sample; in between only the heads run
+    (eager and ONNX) and its last probabilities hold, exactly as ``decide_modes``."""
+    every = 4
+    switching = {**SWITCHING, "period": every / RATE}
+    proba = modes_model.predict_task_proba(stitched)
+    decided = decide_modes(proba, modes_model.tasks_, **switching)
+    assert set(decided) == {"walk", "fast"}
+    assert list(decided) != list(decide_modes(proba, modes_model.tasks_, **SWITCHING))
+    if fmt is None:
+        predictor = StreamingPredictor(modes_model, task="auto", switcher=switching)
+    else:
+        export_model(modes_model, tmp_path / f"m.{fmt}", format=fmt, sampling_rate=RATE)
+        predictor = StreamingPredictor.from_artifact(tmp_path / f"m.{fmt}", task="auto",
+                                                     switcher=switching)
+    if fmt != "pt2":  # the heads run alone in between (torch.export keeps one graph)
+        assert predictor._heads is not None
+    commands, modes, confidences = streamed(predictor, stitched)
+    assert modes == list(decided)
+    np.testing.assert_allclose(commands, modes_model.predict(stitched, task=decided),
+                               atol=1e-4 * modes_model.y_scale_.max())
+    # The confidence is the last recognition's probability of the mode in force.
+    last = (np.arange(len(stitched)) // every) * every
+    index = [modes_model.tasks_.index(m) for m in modes]
+    np.testing.assert_allclose(confidences, proba[last, index], atol=1e-5)
+
+
 @pytest.mark.parametrize("kind", ["features", "windows"])
 def test_every_recogniser_kind_exports_its_probabilities(stitched, tmp_path, kind):
     """The artifact's task_proba equals predict_task_proba for the non-default kinds too
