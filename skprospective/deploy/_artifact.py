@@ -468,13 +468,33 @@ def _check_metadata(meta, path):
     return meta
 
 
+def _pruned(proto, outputs):
+    """``proto`` with only the graph outputs ``outputs`` and the operations and weights
+    they need (onnxruntime keeps the others and runs them)."""
+    graph = proto.graph
+    kept = [o for o in graph.output if o.name in outputs]
+    needed = {o.name for o in kept}
+    nodes = []
+    for node in reversed(graph.node):
+        if needed.intersection(node.output):
+            nodes.append(node)
+            needed.update(node.input)
+    nodes.reverse()
+    initializers = [t for t in graph.initializer if t.name in needed]
+    del graph.output[:], graph.node[:], graph.initializer[:]
+    graph.output.extend(kept)
+    graph.node.extend(nodes)
+    graph.initializer.extend(initializers)
+    return proto
+
+
 def onnx_session(path, threads=1, outputs=None):
     """An onnxruntime session for a single sample stream, and the artifact's metadata.
 
     One intra-op and one inter-op thread, sequential execution, every graph
     optimisation: the lowest latency for batch-1 steps. ``outputs`` keeps only those
-    graph outputs, and onnxruntime then leaves out every operation that only the others
-    need (it needs the ``onnx`` package to rewrite the graph: ImportError without it).
+    graph outputs and the operations they need (rewriting the graph needs the ``onnx``
+    package: ImportError without it).
     """
     try:
         import onnxruntime as ort
@@ -485,11 +505,7 @@ def onnx_session(path, threads=1, outputs=None):
     if outputs is not None:
         import onnx
 
-        proto = onnx.load(model)
-        kept = [o for o in proto.graph.output if o.name in outputs]
-        del proto.graph.output[:]
-        proto.graph.output.extend(kept)
-        model = proto.SerializeToString()
+        model = _pruned(onnx.load(model), outputs).SerializeToString()
     options = ort.SessionOptions()
     options.intra_op_num_threads = int(threads)
     options.inter_op_num_threads = 1

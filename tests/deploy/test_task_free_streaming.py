@@ -105,6 +105,28 @@ def test_a_recognition_period_streams_as_its_batch_decisions(modes_model, stitch
     np.testing.assert_allclose(confidences, proba[last, index], atol=1e-5)
 
 
+def test_the_heads_alone_are_the_graph_without_the_recogniser(modes_model, stitched,
+                                                              tmp_path):
+    """What runs between two recognitions: the artifact pruned to its angles has exactly
+    the operations of an artifact exported without the recogniser, and the same output."""
+    import onnx
+
+    from skprospective.deploy._artifact import _pruned, onnx_session
+
+    export_model(modes_model, tmp_path / "with.onnx", sampling_rate=RATE)
+    export_model(modes_model, tmp_path / "without.onnx", sampling_rate=RATE, recognizer=False)
+    pruned = _pruned(onnx.load(tmp_path / "with.onnx"), ["angles"])
+    without = onnx.load(tmp_path / "without.onnx")
+    assert [n.op_type for n in pruned.graph.node] == [n.op_type for n in without.graph.node]
+    assert len(pruned.graph.initializer) == len(without.graph.initializer)
+    session, _ = onnx_session(tmp_path / "with.onnx", outputs=["angles"])
+    assert [o.name for o in session.get_outputs()] == ["angles"]
+    windows = np.stack([stitched[:modes_model.window]] * 2).astype(np.float32)
+    full, _ = onnx_session(tmp_path / "with.onnx")
+    np.testing.assert_allclose(session.run(None, {"windows": windows})[0],
+                               full.run(["angles"], {"windows": windows})[0], rtol=1e-6)
+
+
 @pytest.mark.parametrize("kind", ["features", "windows"])
 def test_every_recogniser_kind_exports_its_probabilities(stitched, tmp_path, kind):
     """The artifact's task_proba equals predict_task_proba for the non-default kinds too
