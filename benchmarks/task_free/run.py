@@ -46,7 +46,10 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
                                    HERE.parents[2] / "shared" / "datasets"))
 THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
-DECISION_GRID = [(t, d) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
+#: (threshold, dwell s, recognition period s or None: every sample); the last rows run
+#: the recogniser only every period (``ModeSwitcher(period=)``) at the default decisions.
+DECISION_GRID = ([(t, d, None) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
+                 + [(THRESHOLD, DWELL, p) for p in (0.02, 0.05, 0.1)])
 
 
 def _fit(estimator, stream):
@@ -80,10 +83,11 @@ def cell(dataset, stream_name, stream, seed, overrides):
     # Other decision settings on the same probabilities (no retraining): the evidence for
     # the switcher's defaults.
     row["decisions"] = []
-    for threshold, dwell in DECISION_GRID:
-        decided = decide_modes(proba, model.tasks_, rate, threshold=threshold, dwell=dwell)
+    for threshold, dwell, period in DECISION_GRID:
+        decided = decide_modes(proba, model.tasks_, rate, threshold=threshold, dwell=dwell,
+                               period=period)
         m = mode_metrics(task, decided, rate, labels=list(model.tasks_))
-        row["decisions"].append({"threshold": threshold, "dwell": dwell,
+        row["decisions"].append({"threshold": threshold, "dwell": dwell, "period": period,
                                  "accuracy": m["balanced_accuracy"],
                                  "delay": m["mean_switch_delay"],
                                  "false_per_min": m["false_switches_per_minute"],
@@ -150,19 +154,26 @@ def decision_table(frame):
         return []
     table = pd.DataFrame(rows)
     lines = ["", "## Decision settings (same probabilities, no retraining)", "",
-             "Mean over seeds (and subjects) for each threshold and dwell of "
-             "`decide_modes`; the row in bold is the setting used above.", "",
-             "| dataset | recogniser | threshold | dwell s | accuracy (switched) | "
+             "Mean over seeds (and subjects) for each threshold, dwell and recognition "
+             "period of `decide_modes` (period –: the recogniser on every sample; runs "
+             "before the period existed have no period rows); the row in bold is the "
+             "setting used above.", "",
+             "| dataset | recogniser | threshold | dwell s | period s | accuracy (switched) | "
              "switch delay s | false switches / min | R² switched |",
-             "|---|---|---|---|---|---|---|---|"]
-    keys = ["dataset", "recognizer", "threshold", "dwell"]
+             "|---|---|---|---|---|---|---|---|---|"]
+    if "period" not in table:
+        table["period"] = np.nan
+    table["period"] = table["period"].fillna(0.0)  # 0: every sample (groupby drops NaN)
+    keys = ["dataset", "recognizer", "threshold", "dwell", "period"]
     means = table.groupby(keys, sort=False)[["accuracy", "delay", "false_per_min",
                                             "r2"]].mean().reset_index()
     for r in means.to_dict(orient="records"):
-        bold = "**" if (r["threshold"], r["dwell"]) == (THRESHOLD, DWELL) else ""
+        bold = "**" if (r["threshold"], r["dwell"], r["period"]) == (THRESHOLD, DWELL, 0.0) \
+            else ""
+        period = "–" if r["period"] == 0 else f"{r['period']:g}"
         lines.append(f"| {r['dataset']} | {r['recognizer']} | {bold}{r['threshold']}{bold} | "
-                     f"{bold}{r['dwell']}{bold} | {r['accuracy']:.3f} | {r['delay']:.3f} | "
-                     f"{r['false_per_min']:.2f} | {r['r2']:.3f} |")
+                     f"{bold}{r['dwell']}{bold} | {period} | {r['accuracy']:.3f} | "
+                     f"{r['delay']:.3f} | {r['false_per_min']:.2f} | {r['r2']:.3f} |")
     return lines
 
 

@@ -149,8 +149,8 @@ def markdown(results):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rounds", type=int, default=10)
-    parser.add_argument("--per-round", type=int, default=500)
+    parser.add_argument("--rounds", type=int, default=200)
+    parser.add_argument("--per-round", type=int, default=50)
     parser.add_argument("--out", type=Path, default=HERE)
     args = parser.parse_args(argv)
     import torch

@@ -6,6 +6,9 @@ import numpy as np
 
 __all__ = ["ModeSwitcher", "decide_modes"]
 
+#: The decision of a sample whose probabilities are not finite: hold the mode.
+_NO_EVIDENCE = object()
+
 
 class ModeSwitcher:
     """Turn the mode recogniser's per-window probabilities into mode switches.
@@ -110,7 +113,7 @@ class ModeSwitcher:
         self._count = 0
         self._offset = None  # the switch offset, only while it is non-zero
         self._switched = False
-        self._held = None  # the last probabilities, as Python floats
+        self._held = None  # the last recognition's (most likely label, its probability)
         self._tick = 0  # samples since the reset
         return self
 
@@ -140,7 +143,7 @@ class ModeSwitcher:
             if self._held is None:
                 raise ValueError("update(None) holds the last probabilities, but there are "
                                  "none yet: pass the first sample's.")
-            values = self._held
+            label, top = self._held
         else:
             proba = np.asarray(proba)
             if proba.shape != self._shape:
@@ -148,12 +151,16 @@ class ModeSwitcher:
                 if proba.shape != self._shape:
                     raise ValueError(f"Expected {len(self.labels)} probabilities, got shape "
                                      f"{proba.shape}.")
-            values = self._held = proba.tolist()
-        if not math.isfinite(math.fsum(values)):
-            self._candidate, self._count = None, 0  # no evidence: hold the mode
+            values = proba.tolist()
+            if math.isfinite(math.fsum(values)):
+                top = max(values)
+                label = self.labels[values.index(top)]  # the first of equal maxima, as argmax
+            else:
+                label, top = _NO_EVIDENCE, None
+            self._held = (label, top)  # what the samples until the next recognition reuse
+        if label is _NO_EVIDENCE:
+            self._candidate, self._count = None, 0  # hold the mode
             return self.mode
-        top = max(values)
-        label = self.labels[values.index(top)]  # the first of equal maxima, as argmax
         if self.mode is None:
             self.mode = label
             return self.mode
