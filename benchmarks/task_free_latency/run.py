@@ -94,6 +94,7 @@ def predictors(models, rate, folder):
 
 def bench(variants, X, rounds, per_round, warmup=200):
     times = {name: [] for name in variants}
+    medians = {name: [] for name in variants}
     for p in variants.values():
         for x in X[:warmup]:
             p.step(x)
@@ -104,13 +105,28 @@ def bench(variants, X, rounds, per_round, warmup=200):
             order.reverse()
         rows = X[r * per_round % len(X):][:per_round]
         for name, p in order:
+            steps = []
             for x in rows:
                 t = clock()
                 p.step(x)
-                times[name].append(clock() - t)
+                steps.append(clock() - t)
+            times[name] += steps
+            # Paired by round: every variant ran the same rows within about a second, so a
+            # ratio of two round medians is immune to the machine's slower and faster phases.
+            medians[name].append(np.median(steps))
+    medians = {name: np.asarray(m) for name, m in medians.items()}
     return {name: {"median_us": float(np.median(t) * 1e6), "mean_us": float(np.mean(t) * 1e6),
-                   "p99_us": float(np.percentile(t, 99) * 1e6), "n": len(t)}
+                   "p99_us": float(np.percentile(t, 99) * 1e6), "n": len(t),
+                   "round_medians_us": (medians[name] * 1e6).round(2).tolist()}
             for name, t in times.items()}
+
+
+def paired_ratio(latency, name, base):
+    """Median over rounds of (this variant's round median / the baseline's), and its
+    25th and 75th percentiles."""
+    ratio = (np.asarray(latency[name]["round_medians_us"])
+             / np.asarray(latency[base]["round_medians_us"]))
+    return np.percentile(ratio, [50, 25, 75])
 
 
 def markdown(results):
@@ -126,18 +142,28 @@ def markdown(results):
              + ", ".join(f"{size / 1e3:.0f} kB {name}" for name, size in meta["sizes"].items())
              + ".", "",
              "| step | median (µs) | mean (µs) | p99 (µs) | median vs the same runtime's "
-             "fixed task | mean vs fixed task |", "|---|---|---|---|---|---|"]
+             "fixed task | paired by round (IQR) | mean vs fixed task |",
+             "|---|---|---|---|---|---|---|"]
     for name, row in lat.items():
         onnx = name.startswith("ONNX")
+        base_name = ("ONNX, fixed task, no recogniser in the graph" if onnx
+                     else "eager, fixed task")
         base = base_onnx if onnx else base_eager
-        base_mean = lat["ONNX, fixed task, no recogniser in the graph" if onnx
-                        else "eager, fixed task"].get("mean_us")
+        base_mean = lat[base_name].get("mean_us")
         mean = row.get("mean_us")
+        paired = "–"
+        if "round_medians_us" in row:
+            mid, low, high = paired_ratio(lat, name, base_name)
+            paired = f"{mid:.2f}× ({low:.2f}–{high:.2f})"
         lines.append(f"| {name} | {row['median_us']:.0f} | "
                      + ("–" if mean is None else f"{mean:.0f}") + f" | {row['p99_us']:.0f} | "
-                     f"{row['median_us'] / base:.2f}× | "
+                     f"{row['median_us'] / base:.2f}× | {paired} | "
                      + ("–" if mean is None else f"{mean / base_mean:.2f}×") + " |")
-    lines += ["", "Target: task-free streaming adds at most 20 % to the median step "
+    lines += ["", "Paired by round: the median over rounds of a variant's median step in the "
+              "round divided by the baseline's in the same round (every variant runs the "
+              "same 50 samples within about a second of the others; this ratio is the one "
+              "that repeats from run to run on this shared machine).",
+              "", "Target: task-free streaming adds at most 20 % to the median step "
               "(ratio ≤ 1.20 for `task='auto'`). With a recognition period "
               f"(`ModeSwitcher(period={PERIOD})`) the recogniser runs on one step in "
               + (f"{round(PERIOD * meta['rate'])} (OpenCap: {meta['rate']:g} Hz)"
