@@ -57,7 +57,7 @@ def register(subparsers):
                     help="--task auto: recogniser probability a new mode needs (default 0.8)")
     io.add_argument("--mode-period", type=float, default=None,
                     help="--task auto: seconds between two runs of the recogniser (default: "
-                    "every sample); the heads alone run in between")
+                    "every sample); an ONNX or saved model runs the heads alone in between")
     io.add_argument("--trace", action="store_true",
                     help="deprecated: run a TorchScript-traced module (model files only); "
                     "export an artifact instead")

@@ -472,6 +472,16 @@ def _pruned(proto, outputs):
     """``proto`` with only the graph outputs ``outputs`` and the operations and weights
     they need (onnxruntime keeps the others and runs them)."""
     graph = proto.graph
+    names = [o.name for o in graph.output]
+    if isinstance(outputs, str) or not set(outputs) <= set(names):
+        raise ValueError(f"outputs must be a list of the graph's outputs {names}, got "
+                         f"{outputs!r}.")
+    from onnx import AttributeProto
+
+    subgraph = (AttributeProto.GRAPH, AttributeProto.GRAPHS)
+    if any(attr.type in subgraph for node in graph.node for attr in node.attribute):
+        # Values a subgraph reads from outside are not node inputs: not followed here.
+        raise ValueError("Cannot prune a graph with subgraphs (If, Loop, Scan).")
     kept = [o for o in graph.output if o.name in outputs]
     needed = {o.name for o in kept}
     nodes = []

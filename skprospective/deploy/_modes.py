@@ -41,13 +41,17 @@ class ModeSwitcher:
     initial : label or None, default=None
         The mode before the first sample; None takes the first sample's most likely mode.
     period : float or None, default=None
-        Seconds between two runs of the recogniser (rounded to whole samples); None runs
-        it on every sample. In between, :meth:`update` takes ``None`` and the last
-        probabilities hold, so ``threshold`` and ``dwell`` keep their meaning; a switch
-        comes up to one period later. :class:`StreamingPredictor` then runs only the
-        task heads on the samples in between (``benchmarks/task_free_latency/``
-        measures what it saves). Prosthesis intent recognisers commonly decide every
-        few tens of milliseconds, while the joint is commanded at the full rate.
+        Seconds between two runs of the recogniser (rounded to the nearest whole number
+        of samples, at least one); None runs it on every sample. In between,
+        :meth:`update` takes ``None`` and the last recognition's decision holds, so
+        ``threshold`` and ``dwell`` stay in seconds, and a switch comes up to one period
+        later. A switch then needs ``ceil(dwell_samples / period_samples)`` confident
+        recognitions in a row: keep ``period`` at most half of ``dwell``, or a single
+        wrong window can switch the head. :class:`StreamingPredictor` runs only the task
+        heads on the samples in between (eager models, and ONNX artifacts when the
+        ``onnx`` package is installed; ``benchmarks/task_free_latency/`` measures what
+        it saves). Prosthesis intent recognisers commonly decide every few tens of
+        milliseconds while the joint is commanded at the full rate.
 
     Attributes
     ----------
@@ -82,8 +86,9 @@ class ModeSwitcher:
             raise ValueError(f"dwell must be >= 0 seconds, got {dwell}.")
         if max_rate is not None and not np.all(np.asarray(max_rate) > 0):
             raise ValueError(f"max_rate must be positive or None, got {max_rate}.")
-        if period is not None and not period > 0:
-            raise ValueError(f"period must be positive seconds or None, got {period}.")
+        if period is not None and not (period > 0 and math.isfinite(period)):
+            raise ValueError(f"period must be positive, finite seconds or None, got "
+                             f"{period}.")
         if initial is not None and initial not in self.labels:
             raise ValueError(f"initial mode {initial!r} is not one of {self.labels}.")
         self.sample_rate = float(sample_rate)
@@ -92,7 +97,8 @@ class ModeSwitcher:
         self.max_rate = max_rate
         self.initial = initial
         self.period = period
-        self.period_samples = 1 if period is None else max(1, round(period * self.sample_rate))
+        self.period_samples = (1 if period is None else
+                               max(1, math.floor(period * self.sample_rate + 0.5)))
         # The sample that completes the dwell time switches (at least that one sample).
         self.dwell_samples = max(1, math.ceil(self.dwell * self.sample_rate - 1e-9))
         self._shape = (len(self.labels),)
@@ -193,8 +199,10 @@ class ModeSwitcher:
 
         Returns
         -------
-        mode : label
-            The active mode.
+        mode : label or None
+            The active mode (None while no sample has had finite probabilities and
+            there is no ``initial`` mode; the command is then NaN, which a
+            :class:`SafetyLimiter` holds).
         command : ndarray of shape (n_outputs,)
             The active head's output plus what is left of the switch offset (a new
             float64 array).
@@ -204,6 +212,8 @@ class ModeSwitcher:
             outputs = outputs[:, None]
         before = self.mode
         mode = self.update(proba)
+        if mode is None:  # no finite probabilities yet: no head to command (NaN: hold)
+            return None, np.full(outputs.shape[1], np.nan)
         current = outputs[self.labels.index(mode)].astype(np.float64)
         if self._switched and before is not None and self.max_rate is not None:
             # Start from where the command was: the old head plus the old offset.

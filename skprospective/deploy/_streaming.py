@@ -46,8 +46,10 @@ class StreamingPredictor:
 
     Task-free streaming: with ``task="auto"`` (a model with a mode recogniser, or an
     artifact exported with one) every step runs all task heads and the recogniser on
-    the window, and a :class:`ModeSwitcher` decides the active mode over time (a new
-    mode needs a confident recogniser for a dwell time; the switch is rate-limited);
+    the window (with the switcher's ``period``, the recogniser only every period and the
+    heads alone in between, except in a ``.pt2`` artifact, whose one graph computes
+    both every step), and a :class:`ModeSwitcher` decides the active mode over time (a
+    new mode needs a confident recogniser for a dwell time; the switch is rate-limited);
     :attr:`mode` and :attr:`confidence` then say which head is in command and how sure
     the recogniser is of it (the CAN frame carries both, see :class:`CANExporter`).
     ``set_task(label)`` overrides the recogniser by hand; ``set_task("auto")`` hands
@@ -73,8 +75,8 @@ class StreamingPredictor:
     switcher : ModeSwitcher or dict, default=None
         The decisions over time for ``task="auto"``: a :class:`ModeSwitcher` on
         ``tasks_`` (labels in that order), or a dict of its keyword arguments
-        (``sample_rate``, ``threshold``, ``dwell``, ``max_rate``; the labels are
-        ``tasks_``). None builds ``ModeSwitcher(tasks_, sampling_rate)`` with its
+        (``sample_rate``, ``threshold``, ``dwell``, ``max_rate``, ``period``; the labels
+        are ``tasks_``). None builds ``ModeSwitcher(tasks_, sampling_rate)`` with its
         defaults when the sampling rate is known (an artifact's metadata), and is an
         error for ``task="auto"`` otherwise.
 
@@ -97,8 +99,8 @@ class StreamingPredictor:
     mode : label
         The head in command: the set task, or the switcher's active mode.
     confidence : float or None
-        The recogniser's probability of :attr:`mode` on the last step; None when the
-        task was set by hand.
+        The last recognition's probability of :attr:`mode` (the last step's, without a
+        ``period``); None when the task was set by hand.
     switcher : ModeSwitcher or None
     feature_names_in_ : ndarray of str
         Only when the model was fitted on named columns.
@@ -376,7 +378,7 @@ class StreamingPredictor:
 
     @property
     def confidence(self):
-        """The recogniser's probability of :attr:`mode` on the last step (None: set by hand)."""
+        """The last recognition's probability of :attr:`mode` (None: set by hand)."""
         if not self.auto or self._proba is None:
             return None
         return float(self._proba[self.switcher.mode_index])
@@ -587,6 +589,9 @@ def _heads_only_onnx(path, threads):
     try:
         session, _ = onnx_session(path, threads=threads, outputs=[OUTPUT_NAME])
     except ImportError:
+        warnings.warn("The onnx package is not installed: with a recognition period the "
+                      "recogniser still runs on every step (pip install "
+                      "'skprospective[deploy]').", RuntimeWarning, stacklevel=4)
         return None
     return _OnnxRunner(session)
 

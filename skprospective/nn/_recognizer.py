@@ -195,11 +195,11 @@ class FoldedSummaryClassifier(nn.Module):
     """A fitted :class:`SummaryClassifier` rewritten for one inference step per sample.
 
     The same logits (up to float32 rounding) with fewer operations, because a device
-    artifact runs every operation once per control tick and each costs a fixed overhead
-    in onnxruntime (about 5 µs on this project's test machine,
-    ``benchmarks/task_free_latency/results.md``): the standardisation and the window
-    length are folded into the linear layer, only the logits of the chosen tasks are
-    kept.
+    artifact runs every operation once per control tick and, at this size, each costs
+    onnxruntime a fixed few microseconds more than its arithmetic: the standardisation
+    is folded into the linear layer and only the logits of the chosen tasks are kept
+    (13 graph operations instead of 18; ``benchmarks/task_free_latency/results.md``
+    measures the step).
 
     Parameters
     ----------
@@ -248,6 +248,7 @@ class FoldedSummaryClassifier(nn.Module):
         Returns
         -------
         logits : Tensor of shape (batch, n_columns)
+            Unnormalised log-probabilities of the kept tasks.
         """
         length = windows.shape[1]
         mean = windows.mean(dim=1, keepdim=True)

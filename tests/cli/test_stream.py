@@ -116,15 +116,17 @@ def test_trace_still_works_with_a_deprecation_warning(model_file, series, channe
     assert len(err) == 1 and err[0].startswith("skprospective: warning: --trace is deprecated")
 
 
-@pytest.mark.parametrize("which", ["model", "artifact"])
+@pytest.mark.parametrize("which, period", [("model", None), ("artifact", None),
+                                           ("model", "0.01"), ("artifact", "0.01")])
 def test_stream_task_free_sends_the_recognised_mode(model_file, artifact_file, series,
-                                                    channel, tmp_path, capsys, which):
+                                                    channel, tmp_path, capsys, which,
+                                                    period):
     data = tmp_path / "walk.npy"
     np.save(data, series[0])
     path = model_file if which == "model" else artifact_file
     argv = ["stream", "--model", str(path), "--data", str(data), "--task", "auto",
-            "--mode-dwell", "0.02", "--mode-period", "0.01", "--rate", "500",
-            "--duration", "0.2",
+            "--mode-dwell", "0.02", *(["--mode-period", period] if period else []),
+            "--rate", "500", "--duration", "0.2",
             "--channel", channel, "--lower", "0,-5", "--upper", "60,15",
             "--max-rate", "300,200"]
     with CANReceiver(channel=channel, modes=["walk", "stairs"]) as rx:

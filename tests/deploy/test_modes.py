@@ -89,6 +89,7 @@ def test_without_max_rate_the_head_switches_at_once():
     ({"sample_rate": 0}, "sample_rate"), ({"threshold": 0}, "threshold"),
     ({"dwell": -1}, "dwell"), ({"max_rate": 0}, "max_rate"), ({"initial": "run"}, "initial"),
     ({"period": 0}, "period"), ({"period": -0.05}, "period"),
+    ({"period": float("inf")}, "period"), ({"period": float("nan")}, "period"),
 ])
 def test_bad_parameters_are_clear_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
@@ -129,6 +130,9 @@ def test_the_switcher_says_when_the_recogniser_is_due():
         switcher.update([1, 0, 0] if switcher.due else None)
     assert due == [i % 5 == 0 for i in range(12)]
     assert ModeSwitcher(LABELS, 250).period_samples == 1
+    # Rounded to the nearest sample (halves up), at least one.
+    assert [ModeSwitcher(LABELS, 100, period=p).period_samples
+            for p in (0.025, 0.035, 0.045, 0.001)] == [3, 4, 5, 1]
     switcher.reset()
     assert switcher.due
     with pytest.raises(ValueError, match="none yet"):

@@ -93,9 +93,25 @@ def test_a_recognition_period_streams_as_its_batch_decisions(modes_model, stitch
         export_model(modes_model, tmp_path / f"m.{fmt}", format=fmt, sampling_rate=RATE)
         predictor = StreamingPredictor.from_artifact(tmp_path / f"m.{fmt}", task="auto",
                                                      switcher=switching)
-    if fmt != "pt2":  # the heads run alone in between (torch.export keeps one graph)
-        assert predictor._heads is not None
+    # Count what runs: the recogniser's graph only on recognition steps (every step for
+    # torch.export, whose one graph computes both), the heads alone on the others.
+    calls = {"all": 0, "heads": 0}
+
+    def counted(name, run):
+        def wrapper(head):
+            calls[name] += 1
+            return run(head)
+        return wrapper
+
+    predictor._all.run_all = counted("all", predictor._all.run_all)
+    if predictor._heads is not None:
+        predictor._heads.run_heads = counted("heads", predictor._heads.run_heads)
     commands, modes, confidences = streamed(predictor, stitched)
+    n = len(stitched)
+    if fmt == "pt2":
+        assert calls == {"all": n, "heads": 0}
+    else:
+        assert calls == {"all": -(-n // every), "heads": n - -(-n // every)}
     assert modes == list(decided)
     np.testing.assert_allclose(commands, modes_model.predict(stitched, task=decided),
                                atol=1e-4 * modes_model.y_scale_.max())
@@ -103,6 +119,42 @@ def test_a_recognition_period_streams_as_its_batch_decisions(modes_model, stitch
     last = (np.arange(len(stitched)) // every) * every
     index = [modes_model.tasks_.index(m) for m in modes]
     np.testing.assert_allclose(confidences, proba[last, index], atol=1e-5)
+
+
+def test_a_period_restarts_with_the_stream_and_the_handover(modes_model, stitched):
+    """After ``reset()`` and after ``set_task(label)`` -> ``set_task("auto")`` the first
+    sample is a recognition again, and each segment decides as ``decide_modes`` from the
+    mode in force."""
+    every, cut = 3, 100
+    switching = {**SWITCHING, "period": every / RATE}
+    predictor = StreamingPredictor(modes_model, task="auto", switcher=switching)
+    first = streamed(predictor, stitched[:cut])[1]
+    predictor.reset()
+    after_reset = streamed(predictor, stitched[cut:])[1]
+    proba_reset = modes_model.predict_task_proba(stitched[cut:])
+    assert after_reset == list(decide_modes(proba_reset, modes_model.tasks_, **switching))
+    assert first == list(decide_modes(modes_model.predict_task_proba(stitched[:cut]),
+                                      modes_model.tasks_, **switching))
+    # Handover: the hand-set mode holds until the recogniser decides otherwise.
+    predictor.reset()
+    predictor.set_task("walk")
+    streamed(predictor, stitched[:cut])
+    predictor.set_task("auto")
+    handed = streamed(predictor, stitched[cut:])[1]
+    proba = modes_model.predict_task_proba(stitched)[cut:]  # the window keeps its past
+    assert handed == list(decide_modes(proba, modes_model.tasks_, initial="walk", **switching))
+
+
+def test_nan_before_any_decision_commands_nan(modes_model, stitched):
+    """No finite probabilities yet and no initial mode: no head is in command and the
+    command is NaN (a SafetyLimiter holds it), not an exception."""
+    predictor = StreamingPredictor(modes_model, task="auto", switcher=SWITCHING)
+    sample = stitched[0].copy()
+    sample[0] = np.nan
+    assert np.all(np.isnan(predictor.step(sample))) and predictor.mode is None
+    for x in stitched[1:modes_model.window + 1]:  # the NaN leaves the window
+        predictor.step(x)
+    assert predictor.mode in modes_model.tasks_
 
 
 def test_the_heads_alone_are_the_graph_without_the_recogniser(modes_model, stitched,
@@ -125,6 +177,9 @@ def test_the_heads_alone_are_the_graph_without_the_recogniser(modes_model, stitc
     full, _ = onnx_session(tmp_path / "with.onnx")
     np.testing.assert_allclose(session.run(None, {"windows": windows})[0],
                                full.run(["angles"], {"windows": windows})[0], rtol=1e-6)
+    for bad in ("angles", ["angle"]):
+        with pytest.raises(ValueError, match="graph's outputs"):
+            _pruned(onnx.load(tmp_path / "with.onnx"), bad)
 
 
 @pytest.mark.parametrize("kind", ["features", "windows"])
