@@ -133,7 +133,9 @@ BASE_PARAMETERS = """\
         a second thread barely speeds up a training alone, and two trainings on two
         cores (``GridSearchCV(n_jobs=2)``, a process pool, a Dask worker per core) then
         do not fight over the cores (``benchmarks/scale/results.md``). None leaves
-        torch's setting alone.
+        torch's setting alone. The same ``random_state`` gives the same model only at
+        the same thread count: more threads sum in another order, and training
+        amplifies the last-digit differences (``benchmarks/seed_spread/results.md``).
     verbose : int, default=0
         1 prints skorch's epoch table, 2 adds a progress bar.
 """
