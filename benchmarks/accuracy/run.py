@@ -68,6 +68,8 @@ VARIANTS = {
     "new+pool_validation": ({"rehearsal_pool": "validation"}, {}),
     "new+prospective_shared": ({}, {"prospective": {"budget": "shared"}}),
     "new+prospective_always": ({}, {"prospective": {"imagine_if": "always"}}),
+    # Imagine only from a g that beats persistence on the task's validation transitions.
+    "new+prospective_skilled": ({}, {"prospective": {"imagine_if": "skilled"}}),
     # Training stability on short tasks (OpenCap's last task, drop jump, has 410 training
     # samples: 82 of them decide early stopping).
     "new+patience30": ({"patience": 30}, {}),

@@ -94,6 +94,9 @@ def prepare_task(split, index, *, scaling, window, rehearsal_pool, horizon,
     same = segment[1:n_train] == segment[: n_train - 1]
     k = np.flatnonzero(same)
     transitions = tuple(torch.as_tensor(a) for a in (xs[k], ys[k], xs[k + 1]))
+    # The validation part's own transitions (not across the train/validation cut).
+    kv = n_train + np.flatnonzero(segment[n_train + 1:] == segment[n_train:-1])
+    valid_transitions = tuple(torch.as_tensor(a) for a in (xs[kv], ys[kv], xs[kv + 1]))
     data = TaskData(
         label=split.label,
         index=index,
@@ -106,6 +109,8 @@ def prepare_task(split, index, *, scaling, window, rehearsal_pool, horizon,
         series=(torch.as_tensor(xs[:n_train]), torch.as_tensor(ys[:n_train]),
                 np.asarray(segment[:n_train])),
         feature_names=feature_names,
+        valid_transitions=valid_transitions,
+        valid_transition_windows=torch.as_tensor(extended[kv, 1:]),
     )
     return PreparedTask(
         data=data,

@@ -39,6 +39,11 @@ class TaskData:
         dynamics losses and couplings learned from the recording).
     feature_names : tuple of str, optional
         The estimator's input column names, when it saw them.
+    valid_transitions : tuple of Tensors (x_k, y_k, x_next), optional
+        Consecutive pairs inside one trial of the task's validation part (held out of
+        training), for judging a dynamics model on transitions it did not see.
+    valid_transition_windows : Tensor of shape (n_valid_transitions, window, n_features), optional
+        The causal window ending at each ``x_k`` of ``valid_transitions``.
     """
 
     label: object
@@ -51,6 +56,8 @@ class TaskData:
     transition_windows: torch.Tensor = None
     series: tuple = None
     feature_names: tuple = None
+    valid_transitions: tuple = None
+    valid_transition_windows: torch.Tensor = None
 
 
 class Strategy(BaseEstimator):

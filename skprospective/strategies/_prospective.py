@@ -98,6 +98,12 @@ class Prospective(Strategy):
         ``ignores_angle``): a model that ignores the angle imagines samples that do not
         follow the predictor's errors, so that task rehearses replay's originals
         instead. ``"always"`` (the paper's setting) imagines with every task's ``g_t``.
+        ``"skilled"``: as ``"responds"``, and the ``g_t`` must also predict the task's
+        held-out validation transitions better than persistence (the next sample
+        equals this one; ``dynamics_skill_`` above 0). A learned ``g`` that is no better
+        than "nothing changes" imagines noise around the recording, not the
+        consequences of the predictor's errors. Couplings use the recorded next sample,
+        so they pass.
 
     Attributes
     ----------
@@ -107,7 +113,13 @@ class Prospective(Strategy):
         How strongly each task's imagination responds to the angle.
     responds_ : dict of int to bool
         Per task index, whether its imagination responds to the angle (what
-        ``imagine_if="responds"`` decides by).
+        ``imagine_if="responds"`` decides by); with ``imagine_if="skilled"``, whether
+        it also has skill (what that decides by).
+    dynamics_skill_ : dict of label to float
+        ``1 - error / persistence error`` of each task's one-step imagination on the
+        task's validation transitions (mean squared error over the standardised
+        features, the recorded angle as input): above 0 beats "the next sample equals
+        this one". NaN when the validation part has no transitions.
 
     Examples
     --------
@@ -128,7 +140,7 @@ class Prospective(Strategy):
 
     _parameter_constraints = {
         "budget": [StrOptions({"shared", "extra"})],
-        "imagine_if": [StrOptions({"always", "responds"})],
+        "imagine_if": [StrOptions({"always", "responds", "skilled"})],
         "n_dynamics": [Interval(Integral, 1, None, closed="left")],
         "dynamics_rollout": [Interval(Integral, 1, None, closed="left")],
         "max_disagreement": [Interval(Real, 0, None, closed="neither"), None],
@@ -166,6 +178,7 @@ class Prospective(Strategy):
         self.dynamics_ = {}
         self.dynamics_sensitivity_ = {}
         self.responds_ = {}
+        self.dynamics_skill_ = {}
         self.couplings_ = {}
         self._scaling = None
         return self
@@ -191,6 +204,20 @@ class Prospective(Strategy):
         if self.imagine_if == "always":
             return True
         return self.responds_.get(task_index, False)
+
+    def _skill(self, task):
+        """``1 - error / persistence error`` on the task's validation transitions."""
+        if task.valid_transitions is None or not len(task.valid_transitions[0]):
+            return float("nan")
+        x_k, y_k, x_next = (a.numpy().astype(np.float64) for a in task.valid_transitions)
+        x_in = x_k
+        if self.coupling is None and self.dynamics_history != 1:
+            x_in = task.valid_transition_windows[:, -self.dynamics_history:].numpy()
+        predicted = self._one_step(task.index, y_k, x_next)(x_in.astype(np.float64), y_k)
+        persistence = float(np.mean((x_k - x_next) ** 2))
+        if persistence == 0:
+            return float("nan")
+        return 1.0 - float(np.mean((predicted - x_next) ** 2)) / persistence
 
     def _new_dynamics(self, n_features, n_outputs, n_members=None):
         n_members = self.n_dynamics if n_members is None else n_members
@@ -261,7 +288,12 @@ class Prospective(Strategy):
             sensitivity = angle_sensitivity(self._one_step(task.index, y_k, x_next),
                                             x_k, y_k, x_next)
             self.dynamics_sensitivity_[task.label] = sensitivity
-            self.responds_[task.index] = not sensitivity.ignores_angle
+            skill = self._skill(task)
+            self.dynamics_skill_[task.label] = skill
+            responds = not sensitivity.ignores_angle
+            if self.imagine_if == "skilled":
+                responds = responds and skill > 0  # NaN (nothing to judge on): no
+            self.responds_[task.index] = responds
 
     def _one_step(self, task_index, y_k, x_next):
         """``predict(x, y) -> x_next`` on scaled transitions, for the sensitivity diagnostic."""
@@ -386,14 +418,18 @@ class Prospective(Strategy):
             "values": [v.to_dict() for v in self.dynamics_sensitivity_.values()],
         }
         state["responds"] = {str(i): bool(r) for i, r in self.responds_.items()}
+        state["skill"] = {"labels": list(self.dynamics_skill_),
+                          "values": [float(v) for v in self.dynamics_skill_.values()]}
         return state
 
     def load_state_dict(self, state, module):
         self.dynamics_ = {}
         self.dynamics_sensitivity_ = {}
         self.responds_ = {int(i): bool(r) for i, r in state.get("responds", {}).items()}
+        skill = state.get("skill", {"labels": [], "values": []})
+        self.dynamics_skill_ = dict(zip(skill["labels"], skill["values"]))
         for i, weights in state.items():
-            if i == "responds":
+            if i in ("responds", "skill"):
                 continue
             if i == "sensitivity":
                 self.dynamics_sensitivity_ = {

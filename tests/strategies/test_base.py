@@ -74,8 +74,10 @@ FITTED = {
     "ewc": {"fisher_", "anchor_"},
     "si": {"omega_", "anchor_"},
     "gem": {"memory_", "n_projected_", "n_checked_"},
-    "prospective": {"dynamics_", "dynamics_sensitivity_", "responds_", "couplings_"},
-    "matched_noise": {"dynamics_", "dynamics_sensitivity_", "responds_", "couplings_"},
+    "prospective": {"dynamics_", "dynamics_sensitivity_", "responds_", "dynamics_skill_",
+                      "couplings_"},
+    "matched_noise": {"dynamics_", "dynamics_sensitivity_", "responds_", "dynamics_skill_",
+                      "couplings_"},
 }
 
 #: The declared needs of each strategy.

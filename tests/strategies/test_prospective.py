@@ -11,10 +11,12 @@ from sklearn.utils._param_validation import InvalidParameterError
 
 from skprospective import ProspectiveRehearsalRegressor, load_model, save_model
 from skprospective.datasets import load_opencap_activities, residual_limb
+from skprospective.estimators._task_data import split_tasks
 from skprospective.nn import DynamicsEnsemble, DynamicsModel
 from skprospective.rehearsal import imagine_next_samples
 from skprospective.simulation import KinematicCoupling, StructuredCoupling
 from skprospective.strategies import MatchedNoise, Prospective, Replay
+from skprospective.strategies._base import _originals
 from skprospective.strategies._prospective import rollout_sequences
 from tests.helpers import fast_strategy, incremental, learn, prospective
 
@@ -434,3 +436,58 @@ def test_every_learned_g_recovers_the_known_command_pathway(variant):
     assert learned.most_responsive == truth.most_responsive == 2
     assert not learned.ignores_angle
     assert learned.gain == pytest.approx(truth.gain, rel=0.25)
+
+
+def driven_recording(n=600, seed=0):
+    """Feature 0 is the last sample's angle plus a little noise: g can learn it, and
+    "the next sample equals this one" cannot."""
+    rng = np.random.default_rng(seed)
+    y = rng.normal(size=n)
+    X = np.c_[np.r_[0.0, y[:-1]] + 0.05 * rng.normal(size=n), rng.normal(size=n)]
+    return X, y, np.repeat(np.arange(6), n // 6), np.repeat(["a", "b"], n // 2)
+
+
+def test_a_learned_g_without_skill_rehearses_replays_originals(sines):
+    # Smooth 100 Hz signals: persistence is nearly exact, a g of two epochs is not.
+    est = _fit_sines(sines, imagine_if="skilled")
+    strategy = est.strategy_
+    assert sorted(strategy.dynamics_skill_) == ["a", "b"]
+    assert all(skill < 0 for skill in strategy.dynamics_skill_.values())
+    assert not any(strategy.responds_.values())
+    for label in ("a", "b"):
+        expected, _ = _originals(est.buffer_.items[label], est.buffer_.quota(label))
+        torch.testing.assert_close(est.rehearsal_samples_[label][0], expected, rtol=0, atol=0)
+
+
+def test_a_learned_g_with_skill_imagines():
+    X, y, sequence, task = driven_recording()
+    est = fit(X, y, sequence, task, imagine_if="skilled", budget="extra", dynamics_epochs=60)
+    strategy = est.strategy_
+    assert all(skill > 0.25 for skill in strategy.dynamics_skill_.values())
+    assert all(strategy.responds_.values())
+    for label in ("a", "b"):
+        assert len(est.rehearsal_samples_[label][0]) > len(est.buffer_.items[label])
+
+
+def test_skill_is_measured_on_held_out_transitions_and_saved(tmp_path):
+    X, y, sequence, task = driven_recording()
+    est = fit(X, y, sequence, task, dynamics_epochs=60)  # measured whatever imagine_if says
+    data = est._prepare(split_tasks(X[task == "a"], y[task == "a"], task[task == "a"],
+                                    sequence[task == "a"], est.validation_fraction,
+                                    est.window)[0]).data
+    x_k, _, x_next = data.valid_transitions
+    n_train = len(data.windows)
+    # Every held-out transition lies after the training part and inside one trial.
+    assert len(x_k) > 0 and len(x_k) < len(X[task == "a"]) - n_train
+    scaled = (X[task == "a"] - est.x_mean_) / est.x_scale_
+    first = np.flatnonzero(np.all(np.isclose(scaled, x_k[0].numpy(), atol=1e-5), axis=1))
+    assert first.min() >= n_train
+    save_model(est, tmp_path / "model.pt")
+    loaded = load_model(tmp_path / "model.pt")
+    assert loaded.strategy_.dynamics_skill_ == pytest.approx(est.strategy_.dynamics_skill_)
+
+
+def test_a_coupling_that_returns_the_recording_has_full_skill():
+    X, y, sequence, task = coded_recording()
+    est = fit(X, y, sequence, task, coupling=Recorded(), imagine_if="skilled")
+    assert est.strategy_.dynamics_skill_ == {"a": pytest.approx(1.0), "b": pytest.approx(1.0)}
