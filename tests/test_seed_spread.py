@@ -4,11 +4,12 @@ Bundled OpenCap activities (one subject, the benchmark's split): four activities
 different length (284 to 3425 training samples) learned in sequence with replay at a small
 budget (10 epochs), scored on every task's held-out end after the last one.
 
-The bound comes from ``benchmarks/seed_spread/`` (``run.py``, ``results.md``): over seeds 0-5 at this budget the standard deviation of the
-mean R² was 0.025 with the default rehearsal pool (``"all"``) and 0.071 with the paper's
-pool (``"validation"``, the old default); over seeds 0-2, which the test uses, 0.018 and
-0.076. A bound of 0.04 sits about twice above the first and half below the second, so the
-test fails on the old default (the strict ``xfail``).
+The bound comes from ``benchmarks/seed_spread/`` (``run.py``, ``results.md``): over seeds
+0-5 at this budget the standard deviation of the mean R² was 0.025 with the default
+rehearsal pool (``"all"``) and 0.071 with the paper's pool (``"validation"``, the old
+default); over seeds 0-2, which the test uses, 0.017 and 0.076. A bound of 0.04 sits more
+than twice above the first and half below the second, so the test fails on the old default
+(the strict ``xfail``). Scores depend on the thread count too (``n_threads="auto"`` is 1).
 """
 
 import numpy as np
