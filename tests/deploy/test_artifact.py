@@ -316,7 +316,9 @@ def test_file_kind_tells_files_apart_by_content(exported, tmp_path):
     plain = onnx.helper.make_model(onnx.helper.make_graph(
         [onnx.helper.make_node("Identity", ["x"], ["y"])], "plain",
         [onnx.helper.make_tensor_value_info("x", onnx.TensorProto.FLOAT, [1])],
-        [onnx.helper.make_tensor_value_info("y", onnx.TensorProto.FLOAT, [1])]))
+        [onnx.helper.make_tensor_value_info("y", onnx.TensorProto.FLOAT, [1])]),
+        # onnx stamps its newest opset by default, which onnxruntime may not load yet.
+        opset_imports=[onnx.helper.make_opsetid("", 17)])
     onnx.save(plain, tmp_path / "plain.onnx")
     with pytest.raises(ValueError, match="not an skprospective artifact"):
         StreamingPredictor.from_artifact(tmp_path / "plain.onnx")
