@@ -14,7 +14,8 @@ from skprospective.strategies import FineTuning, Replay
 
 ORDER = ["walking", "sit_to_stand", "squat", "drop_jump"]
 # Scored with the true task: no mode recogniser to train.
-COMMON = dict(window=16, max_epochs=10, random_state=0, recognizer=None)
+COMMON = dict(window=16, max_epochs=10, min_steps=0, random_state=0,
+              recognizer=None)
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,8 @@
 
 Bundled OpenCap activities (one subject, the benchmark's split): four activities of very
 different length (284 to 3425 training samples) learned in sequence with replay at a small
-budget (10 epochs), scored on every task's held-out end after the last one.
+budget (10 epochs, no minimum of steps), scored on every task's held-out end after the
+last one.
 
 The bound comes from ``benchmarks/seed_spread/`` (``run.py``, ``results.md``): over seeds
 0-5 at this budget the standard deviation of the mean R² was 0.025 with the default
@@ -31,8 +32,8 @@ def stream():
 
 def mean_r2(stream, seed, **params):
     # Scored with the true task: the spread of the regressor, not of a recogniser.
-    estimator = TaskIncrementalRegressor(strategy="replay", max_epochs=10, recognizer=None,
-                                         random_state=seed, **params)
+    estimator = TaskIncrementalRegressor(strategy="replay", max_epochs=10, min_steps=0,
+                                         recognizer=None, random_state=seed, **params)
     return task_incremental(estimator, stream).final["r2"].to_numpy().mean()
 
 

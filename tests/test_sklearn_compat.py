@@ -60,7 +60,8 @@ def test_sklearn_compatible(estimator, check):
     check(estimator)
 
 
-REAL_BUDGET = {"window": 1, "max_epochs": 10, "batch_size": 32, "random_state": 0}
+REAL_BUDGET = {"window": 1, "max_epochs": 10, "min_steps": 0, "batch_size": 32,
+               "random_state": 0}
 
 
 @pytest.mark.parametrize("name", ["replay", "ewc", "si", "gem", "pnn", "noise"])

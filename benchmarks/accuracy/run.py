@@ -61,20 +61,24 @@ OLD_STRATEGIES = {"prospective": {"imagined_fraction": 0.5, "horizon": 1, "budge
                                   "imagine_if": "always"}}
 
 #: name -> (estimator parameters, strategy name -> strategy parameters). "new" is the
-#: code's current defaults; the others are the ablations behind each default change.
+#: code's current defaults; "new0" the defaults of 2026-12-17 (before ``min_steps="auto"``,
+#: which is 2000 steps at the default 30 epochs); the others are the ablations behind each
+#: default change. Records of "new+min_steps2000" (the same parameters as "new") are kept
+#: under "new".
 VARIANTS = {
     "old": (OLD, OLD_STRATEGIES),
     "new": ({}, {}),
+    "new0": ({"min_steps": 0}, {}),
     "new+pool_validation": ({"rehearsal_pool": "validation"}, {}),
     "new+prospective_shared": ({}, {"prospective": {"budget": "shared"}}),
     "new+prospective_always": ({}, {"prospective": {"imagine_if": "always"}}),
     # Imagine only from a g that beats persistence on the task's validation transitions.
     "new+prospective_skilled": ({}, {"prospective": {"imagine_if": "skilled"}}),
+    "new0+prospective_skilled": ({"min_steps": 0}, {"prospective": {"imagine_if": "skilled"}}),
     # Training stability on short tasks (OpenCap's last task, drop jump, has 410 training
     # samples: 82 of them decide early stopping).
-    "new+patience30": ({"patience": 30}, {}),
-    "new+epochs60": ({"max_epochs": 60}, {}),
-    "new+min_steps2000": ({"min_steps": 2000}, {}),
+    "new0+patience30": ({"min_steps": 0, "patience": 30}, {}),
+    "new0+epochs60": ({"min_steps": 0, "max_epochs": 60}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
@@ -252,7 +256,12 @@ def render(results):
              "task's R² (nothing to forget: training stability alone); **worst** the lowest "
              "task mean; **gap** = mean − the per-task random forest's mean (target ≥ −0.01); "
              "time = median training seconds per task stream (contended machine: compare "
-             "within a run only).", ""]
+             "within a run only). Variants are parameter sets (`VARIANTS` in `run.py`): "
+             "**new** the current defaults (`min_steps=\"auto\"`: at least 2000 optimiser "
+             "steps per task at the default 30 epochs), **new0** the defaults before that "
+             "(`min_steps=0`), **old** the defaults before the accuracy issue; a record is "
+             "filed under the variant whose parameters it ran with, whatever the defaults "
+             "were at its code revision (the runs of `new+min_steps2000` are `new`).", ""]
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
         if part.empty:

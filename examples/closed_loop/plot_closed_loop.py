@@ -30,7 +30,9 @@ print("onboard channels:", gait.feature_names)
 
 # %%
 # Replay learns walking and squats; the coupling follows the device's kinematics.
-model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=8, random_state=0)
+# A gallery budget: 8 epochs, no minimum of steps (the default trains short tasks longer).
+model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=8, min_steps=0,
+                                 random_state=0)
 for task in ["walking", "squat"]:
     rows = gait.task == task
     model.partial_fit(X[rows], y[rows], task=task, sequence=gait.sequence[rows])

@@ -46,8 +46,8 @@ tasks = {label: (X[gait.task == label], y[gait.task == label]) for label in gait
 scores, seconds, counted = {}, {}, {}
 for row in table.itertuples():
     est = TaskIncrementalRegressor(backbone=row.backbone, backbone_params=row.kwargs,
-                                   strategy="replay", window=window, max_epochs=12, lr=3e-3,
-                                   random_state=0)
+                                   strategy="replay", window=window, max_epochs=12,
+                                   min_steps=0, lr=3e-3, random_state=0)
     start = time.perf_counter()
     result = task_incremental(est, tasks, test_size=0.25)
     seconds[row.backbone] = time.perf_counter() - start

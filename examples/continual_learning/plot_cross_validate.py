@@ -35,7 +35,8 @@ results = {}
 for name, strategy in STRATEGIES.items():
     params = {"dynamics_epochs": 5} if name in ("prospective", "matched_noise") else {}
     est = TaskIncrementalRegressor(strategy=strategy(**params), fit_mode="sequential",
-                                   window=8, max_epochs=6, batch_size=50, random_state=0)
+                                   window=8, max_epochs=6, min_steps=0, batch_size=50,
+                                   random_state=0)
     est.set_fit_request(task=True)
     results[name] = cross_validate(est, X, y, cv=cv, params={"task": task},
                                    scoring={"r2": r2_scorer, "rmse": neg_rmse_scorer})

@@ -34,7 +34,7 @@ gait = make_gait_tasks(n_tasks=3, n_samples=500, random_state=0)
 X, y, task = gait.data.to_numpy(), np.asarray(gait.target, dtype=float), gait.task
 
 est = TaskIncrementalRegressor(strategy=EWC(), fit_mode="sequential", head="shared",
-                               window=8, max_epochs=5, random_state=0)
+                               window=8, max_epochs=5, min_steps=0, random_state=0)
 est.set_fit_request(task=True)
 cv = task_holdout_split(task, test_size=0.25)
 

@@ -30,7 +30,7 @@ gait = residual_limb(load_opencap_activities(tasks="coarse", target="knee_angle_
 X, y = gait.data.to_numpy(), np.asarray(gait.target, dtype=float)
 print("channels:", gait.feature_names)
 
-est = ProspectiveRehearsalRegressor(window=16, max_epochs=5, dynamics_epochs=10,
+est = ProspectiveRehearsalRegressor(window=16, max_epochs=5, min_steps=0, dynamics_epochs=10,
                                     random_state=0)
 for task in ["walking", "squat"]:
     rows = gait.task == task

@@ -39,7 +39,7 @@ for label in bunch.task_names:
 # %%
 # The same network and budget for every strategy; a strategy is an object
 # with its own hyper-parameters (``EWC(ewc_lambda=10.0)``), or its short name.
-common = dict(window=16, max_epochs=6, random_state=0)
+common = dict(window=16, max_epochs=6, min_steps=0, random_state=0)
 models = {
     "none": TaskIncrementalRegressor(strategy="none", **common),
     "ewc": TaskIncrementalRegressor(strategy=EWC(ewc_lambda=10.0), **common),

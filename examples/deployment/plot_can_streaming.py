@@ -42,7 +42,7 @@ rows = gait.task == "walking"
 X_train, y_train, X_test, y_test, s_train, s_test = split_task(
     gait.data.to_numpy()[rows], np.asarray(gait.target, dtype=float)[rows],
     sequence=gait.sequence[rows], test_size=0.3)
-model = TaskIncrementalRegressor(window=16, max_epochs=8, random_state=0)
+model = TaskIncrementalRegressor(window=16, max_epochs=8, min_steps=0, random_state=0)
 model.fit(X_train, y_train, sequence=s_train)
 
 # %%

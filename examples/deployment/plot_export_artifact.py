@@ -41,7 +41,7 @@ gait = residual_limb(load_opencap_activities(target="knee_angle_r"),
 X, y = gait.data, np.asarray(gait.target, dtype=float).ravel()
 task, sequence = np.asarray(gait.task), np.asarray(gait.sequence)
 tasks = ["walking", "sit_to_stand", "squat"]
-model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=4,
+model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=4, min_steps=0,
                                  recognizer=None, random_state=0)
 train = {"walking": 300, "sit_to_stand": 400, "squat": 400}  # samples of each
 for label in tasks:

@@ -29,7 +29,7 @@ X = np.c_[np.sin(phase), np.cos(phase), np.where(task == "slow", -1.0, 1.0)]
 y = 30 * np.sin(phase + np.where(task == "slow", 0.4, 1.2))
 stream = task_stream(X, y, task)
 
-est = TaskIncrementalRegressor(window=16, max_epochs=15, random_state=0)
+est = TaskIncrementalRegressor(window=16, max_epochs=15, min_steps=0, random_state=0)
 for label, (X_tr, y_tr, _, _, s_tr, _) in stream.items():
     est.partial_fit(X_tr, y_tr, task=label, sequence=s_tr)
 

@@ -28,7 +28,7 @@ print("tasks in order:", list(stream))
 
 # %%
 # Learn the seven tasks in order with both strategies.
-models = {name: TaskIncrementalRegressor(strategy=name, window=16, max_epochs=4,
+models = {name: TaskIncrementalRegressor(strategy=name, window=16, max_epochs=4, min_steps=0,
                                          random_state=0)
           for name in ("prospective", "replay")}
 for task, (X_train, y_train, _, _, s_train, _) in stream.items():

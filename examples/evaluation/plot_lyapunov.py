@@ -29,7 +29,7 @@ rows = gait.task == "walking"
 X_train, y_train, X_test, y_test, s_train, s_test = split_task(
     gait.data.to_numpy()[rows], np.asarray(gait.target, dtype=float)[rows],
     sequence=gait.sequence[rows], test_size=0.35)
-model = TaskIncrementalRegressor(window=32, max_epochs=10, random_state=0)
+model = TaskIncrementalRegressor(window=32, max_epochs=10, min_steps=0, random_state=0)
 model.fit(X_train, y_train, sequence=s_train)
 
 noisy = GaussianNoise(level=0.3, random_state=0).fit(X_test).transform(X_test)

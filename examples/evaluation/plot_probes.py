@@ -24,7 +24,7 @@ gait = residual_limb(load_opencap_activities(tasks="coarse", target="knee_angle_
                      target="knee_angle_r", level="transfemoral", resample_to=50)
 X, y = gait.data.to_numpy(), np.asarray(gait.target, dtype=float)
 
-model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=5,
+model = TaskIncrementalRegressor(strategy="replay", window=16, max_epochs=5, min_steps=0,
                                  random_state=0)
 for task in gait.task_names:
     rows = gait.task == task

@@ -26,7 +26,7 @@ X, y = gait.data.to_numpy(), np.asarray(gait.target, dtype=float)
 # %%
 # Replay and prospective rehearsal learn walking, then squats; both are tested on the
 # held-out end of walking.
-models = {name: TaskIncrementalRegressor(strategy=name, window=16, max_epochs=6,
+models = {name: TaskIncrementalRegressor(strategy=name, window=16, max_epochs=6, min_steps=0,
                                          random_state=0)
           for name in ("replay", "prospective")}
 test = {}

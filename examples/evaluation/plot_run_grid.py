@@ -26,7 +26,7 @@ gait = make_gait_tasks(n_tasks=3, n_samples=300, random_state=0)
 X, y = gait.data.to_numpy(), np.asarray(gait.target, dtype=float).ravel()
 task = np.asarray(gait.task)
 stream = {label: (X[task == label], y[task == label]) for label in dict.fromkeys(task)}
-estimators = {name: TaskIncrementalRegressor(strategy=name, window=8, max_epochs=3)
+estimators = {name: TaskIncrementalRegressor(strategy=name, window=8, max_epochs=3, min_steps=0)
               for name in ("none", "replay")}
 seeds = [0, 1]
 

@@ -48,7 +48,8 @@ models = {
                                    RandomForestRegressor(n_estimators=20, max_features=0.1,
                                                          min_samples_leaf=5, n_jobs=1,
                                                          random_state=0)),
-    "TCN (deep)": TaskIncrementalRegressor(window=window, max_epochs=10, random_state=0),
+    "TCN (deep)": TaskIncrementalRegressor(window=window, max_epochs=10, min_steps=0,
+                                           random_state=0),
 }
 predictions, scores = {}, {}
 for name, model in models.items():

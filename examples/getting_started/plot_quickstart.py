@@ -29,7 +29,9 @@ print(f"{X.shape[1]} input channels, tasks {list(gait.task_names)}")
 # :meth:`~skprospective.ProspectiveRehearsalRegressor.partial_fit`, holding out the last
 # 30 % of each. Each call adds a head for the new task and rehearses the earlier ones
 # with samples imagined by their dynamics models.
-model = ProspectiveRehearsalRegressor(window=16, max_epochs=8, dynamics_epochs=8,
+# A gallery budget: 8 epochs per task, no minimum of steps (the default, min_steps="auto",
+# gives a short task at least 2000 optimiser steps at 30 epochs: better, and slower).
+model = ProspectiveRehearsalRegressor(window=16, max_epochs=8, min_steps=0, dynamics_epochs=8,
                                       random_state=0)
 held_out = {}
 for task in ["walking", "sit_to_stand", "squat"]:

@@ -37,6 +37,10 @@ from ._recognizer import RESERVED_TASKS, fit_recognizer, recognizer_kind, recogn
 from ._task_data import prepare_task, split_tasks
 from ._validation import check_sequence, task_array
 
+#: ``min_steps="auto"``: this many optimiser steps per this many epochs of ``max_epochs``
+#: (2000 at the default 30), in integers so that the default is exactly 2000.
+AUTO_MIN_STEPS, AUTO_PER_EPOCHS = 2000, 30
+
 _PREDICT_BATCH = 4096
 SCALING = ("x_mean_", "x_scale_", "y_mean_", "y_scale_")
 
@@ -94,10 +98,15 @@ BASE_PARAMETERS = """\
         L2 penalty (the optimiser's ``weight_decay``).
     patience : int, default=10
         Early-stopping patience in epochs on the validation loss.
-    min_steps : int, default=0
+    min_steps : int or "auto", default="auto"
         At least this many optimiser steps per training run (task): a short task is
         trained for more epochs than ``max_epochs`` until it has had them, and early
-        stopping does not stop it before. 0 leaves the budget to ``max_epochs``.
+        stopping does not stop it before. ``"auto"`` is ``ceil(max_epochs * 2000 / 30)``:
+        2000 steps at the default 30 epochs, proportionally fewer for a smaller
+        budget. 30 epochs of a task of a few hundred samples are only about 90 steps,
+        too few to learn it (the measurements behind the default are in
+        ``benchmarks/accuracy/results.md``). 0 (the paper's setting, and the default
+        before 0.1) leaves the budget to ``max_epochs``.
     callbacks : list of skorch callbacks, default=None
         Passed to every skorch training run (one per task and round).
     random_state : int, RandomState instance or None, default=None
@@ -226,7 +235,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "momentum": [Interval(Real, 0, 1, closed="left")],
         "weight_decay": [Interval(Real, 0, None, closed="left")],
         "patience": [Interval(Integral, 1, None, closed="left")],
-        "min_steps": [Interval(Integral, 0, None, closed="left")],
+        "min_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
         "recognizer": [StrOptions({"features", "summary", "windows"}), None],
         "recognizer_epochs": [Interval(Integral, 1, None, closed="left")],
         "callbacks": [list, None],
@@ -255,7 +264,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         momentum=0.9,
         weight_decay=0.0,
         patience=10,
-        min_steps=0,
+        min_steps="auto",
         callbacks=None,
         random_state=None,
         recognizer="summary",
@@ -317,9 +326,10 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         ``"checks"``: scikit-learn's estimator checks (tiny random data sets).
         """
         if parameter_set == "checks":
-            return {"window": 3, "max_epochs": 2, "batch_size": 32, "random_state": 0}
-        return {"window": 8, "max_epochs": 2, "batch_size": 64, "random_state": 0,
-                "recognizer_epochs": 5}
+            return {"window": 3, "max_epochs": 2, "min_steps": 0, "batch_size": 32,
+                    "random_state": 0}
+        return {"window": 8, "max_epochs": 2, "min_steps": 0, "batch_size": 64,
+                "random_state": 0, "recognizer_epochs": 5}
 
     # ------------------------------------------------------------------ public API
 
@@ -692,13 +702,19 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
             batch_size=self.batch_size,
             max_epochs=self.max_epochs,
             patience=self.patience,
-            min_steps=self.min_steps,
+            min_steps=self._min_steps(),
             strategy=self.strategy_,
             callbacks=self.callbacks,
             verbose=self.verbose,
             describe=describe,
         )
         self.history_.append(history)
+
+    def _min_steps(self):
+        """The minimum number of optimiser steps per training run ``min_steps`` means."""
+        if self.min_steps == "auto":
+            return -(-self.max_epochs * AUTO_MIN_STEPS // AUTO_PER_EPOCHS)  # ceil
+        return int(self.min_steps)
 
     def _train_auxiliary(self, module, X, y, **kwargs):
         """The project's training loop for the strategies' auxiliary models."""

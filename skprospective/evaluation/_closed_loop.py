@@ -205,7 +205,8 @@ def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=No
         Parameters of every :class:`~skprospective.TaskIncrementalRegressor` (default: its
         defaults, without the mode recogniser unless ``"recognizer"`` is given).
     max_epochs : int, default=None
-        Shortcut for ``estimator_params["max_epochs"]`` (a reduced budget).
+        Shortcut for ``estimator_params["max_epochs"]`` and ``["min_steps"] = 0``: a
+        reduced budget in epochs alone (unless ``estimator_params`` names ``min_steps``).
     mismatch : dict, default=None
         Parameters of the mismatched plant (default :data:`DEFAULT_MISMATCH`).
     plants : dict, default=None
@@ -248,6 +249,7 @@ def closed_loop_study(*, seeds=range(10), sensing=("onboard", "full"), models=No
     estimator_params.setdefault("recognizer", None)
     if max_epochs is not None:
         estimator_params["max_epochs"] = max_epochs
+        estimator_params.setdefault("min_steps", 0)
     mismatch = dict(DEFAULT_MISMATCH if mismatch is None else mismatch)
     plants = ({"nominal": None, "mismatched": mismatch} if plants is None else
               {name: None if p is None else dict(p) for name, p in plants.items()})

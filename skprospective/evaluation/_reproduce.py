@@ -177,7 +177,9 @@ def make_model(name, config):
     name : str
         A key of :data:`MODELS`.
     config : _Config
-        Supplies ``max_epochs`` and ``dynamics_epochs`` (None keeps the defaults).
+        Supplies ``max_epochs`` and ``dynamics_epochs`` (None keeps the defaults). A
+        reduced ``max_epochs`` is a budget in epochs alone (``min_steps=0``), so the
+        quick report's budget is what it says.
 
     Returns
     -------
@@ -188,8 +190,8 @@ def make_model(name, config):
     --------
     >>> from skprospective.evaluation._reproduce import _make_config, make_model
     >>> est = make_model("prospective, shared head", _make_config("quick", 3, None))
-    >>> est.head, est.max_epochs, est.strategy.dynamics_epochs
-    ('shared', 2, 5)
+    >>> est.head, est.max_epochs, est.min_steps, est.strategy.dynamics_epochs
+    ('shared', 2, 0, 5)
     """
     from ..estimators import PerTaskRegressor, TaskIncrementalRegressor
     from ..strategies import STRATEGIES
@@ -212,7 +214,7 @@ def make_model(name, config):
     # its own random stream, so the regression is the same without it).
     params = {"head": spec.head, "recognizer": None}
     if config.max_epochs is not None:
-        params["max_epochs"] = config.max_epochs
+        params.update(max_epochs=config.max_epochs, min_steps=0)
     return TaskIncrementalRegressor(strategy=strategy_class(**strategy_params), **params)
 
 

@@ -248,15 +248,16 @@ def test_input_gradient_matches_finite_differences(gait):
 def test_test_parameters_are_small_budgets(cls):
     # The fast budgets the whole suite uses come from here (and the strategies' own).
     default, checks = cls._get_test_params(), cls._get_test_params("checks")
-    assert {k: default[k] for k in ("window", "max_epochs", "batch_size", "random_state",
-                                    "recognizer_epochs")} == {
-        "window": 8, "max_epochs": 2, "batch_size": 64, "random_state": 0,
+    assert {k: default[k] for k in ("window", "max_epochs", "min_steps", "batch_size",
+                                    "random_state", "recognizer_epochs")} == {
+        "window": 8, "max_epochs": 2, "min_steps": 0, "batch_size": 64, "random_state": 0,
         "recognizer_epochs": 5}
-    assert {k: checks[k] for k in ("window", "max_epochs", "batch_size", "random_state")} == {
-        "window": 3, "max_epochs": 2, "batch_size": 32, "random_state": 0}
+    assert {k: checks[k] for k in ("window", "max_epochs", "min_steps", "batch_size",
+                                   "random_state")} == {
+        "window": 3, "max_epochs": 2, "min_steps": 0, "batch_size": 32, "random_state": 0}
     extra = {"dynamics_epochs": 2} if cls is ProspectiveRehearsalRegressor else {}
-    assert set(default) == {"window", "max_epochs", "batch_size", "random_state",
-                            "recognizer_epochs", *extra}
+    assert set(default) == {"window", "max_epochs", "min_steps", "batch_size",
+                            "random_state", "recognizer_epochs", *extra}
     for params in (default, checks):
         assert cls(**params).get_params()["max_epochs"] == 2  # valid constructor arguments
 

@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 from skorch.callbacks import Callback
 from skorch.dataset import Dataset
 
+from skprospective import TaskIncrementalRegressor
 from skprospective.estimators import TrainingDivergedError
 from skprospective.estimators._engine import TensorBatches
 from skprospective.strategies import EWC
@@ -100,3 +101,19 @@ def test_min_steps_lengthens_short_tasks_and_early_stopping_waits_for_it():
     # minimum number of steps has been taken.
     assert len(long.history_[0]) >= 40
     assert incremental(min_steps=0).get_params()["min_steps"] == 0
+
+
+@pytest.mark.parametrize("max_epochs, expected", [(30, 2000), (3, 200), (1, 67), (45, 3000)])
+def test_auto_min_steps_is_2000_at_the_default_budget_and_scales_with_it(max_epochs, expected):
+    assert TaskIncrementalRegressor().get_params()["min_steps"] == "auto"
+    est = TaskIncrementalRegressor(max_epochs=max_epochs)
+    assert est._min_steps() == expected
+    assert TaskIncrementalRegressor(max_epochs=max_epochs, min_steps=5)._min_steps() == 5
+
+
+def test_auto_min_steps_trains_a_short_task_for_its_steps():
+    X, y, task, sequence = make_gait()
+    rows = task == task[0]
+    est = incremental(max_epochs=1, min_steps="auto", patience=1).partial_fit(X[rows], y[rows])
+    n_batches = int(np.ceil(int(round(rows.sum() * 0.8)) / 64))
+    assert len(est.history_[0]) == int(np.ceil(67 / n_batches))  # early stopping waited

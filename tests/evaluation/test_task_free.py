@@ -87,7 +87,7 @@ def test_stitching_keeps_order_and_lengths():
 
 
 def test_task_free_protocol_on_distinct_modes():
-    est = TaskIncrementalRegressor(window=8, max_epochs=15, random_state=0)
+    est = TaskIncrementalRegressor(window=8, max_epochs=15, min_steps=0, random_state=0)
     scores = task_free_evaluation(est, _two_modes(), sample_rate=100, dwell=0.05,
                                   repeats=2)
     assert list(scores.index) == ["oracle", "auto", "switched", "soft", "shared_head"]
