@@ -210,10 +210,10 @@ class Prospective(Strategy):
         if task.valid_transitions is None or not len(task.valid_transitions[0]):
             return float("nan")
         x_k, y_k, x_next = (a.numpy().astype(np.float64) for a in task.valid_transitions)
-        x_in = x_k
-        if self.coupling is None and self.dynamics_history != 1:
-            x_in = task.valid_transition_windows[:, -self.dynamics_history:].numpy()
-        predicted = self._one_step(task.index, y_k, x_next)(x_in.astype(np.float64), y_k)
+        # A learned g sees its history; a coupling sees the newest sample.
+        x_in = (self._dynamics_inputs(task, held_out=True).numpy().astype(np.float64)
+                if self.coupling is None else x_k)
+        predicted = self._one_step(task.index, y_k, x_next)(x_in, y_k)
         persistence = float(np.mean((x_k - x_next) ** 2))
         if persistence == 0:
             return float("nan")
@@ -262,15 +262,18 @@ class Prospective(Strategy):
         y = ys.numpy().astype(np.float64) * y_scale + y_mean
         self.couplings_[task.index] = copy.deepcopy(self.coupling).fit(X, y, segment)
 
-    def _dynamics_inputs(self, task):
-        """x_k, or the last ``dynamics_history`` samples ending at x_k, of each transition."""
+    def _dynamics_inputs(self, task, held_out=False):
+        """x_k, or the last ``dynamics_history`` samples ending at x_k, of each transition
+        of the training part (or, ``held_out``, of the validation part)."""
+        transitions, windows = ((task.valid_transitions, task.valid_transition_windows)
+                                if held_out else (task.transitions, task.transition_windows))
         h = self.dynamics_history
         if h == 1:
-            return task.transitions[0]
+            return transitions[0]
         window = task.windows.shape[1]
         if h > window:
             raise ValueError(f"dynamics_history={h} is longer than the window ({window}).")
-        return task.transition_windows[:, -h:]
+        return windows[:, -h:]
 
     def end_task(self, module, task, train, generator):
         x_k, y_k, x_next = task.transitions
