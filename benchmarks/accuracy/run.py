@@ -241,6 +241,62 @@ def paired(records, dataset, variant, a="prospective", b="replay"):
             "p": float(wilcoxon(diff).pvalue)}
 
 
+#: The issue's targets at the defaults: gap to the per-task forest, sd over seeds of the
+#: mean R² and of the last task's R², and prospective − replay (paired over seeds).
+MIN_GAP, MAX_SD, MAX_SD_LAST, MAX_LOSS_TO_REPLAY = -0.01, 0.02, 0.03, -0.005
+
+
+def _mark(value, ok):
+    return f"{value:+.3f}" + ("" if ok else " ✗") if ok is not None else f"{value:+.3f}"
+
+
+def targets(records, table, variant="new", baseline="new0"):
+    """One row per dataset: each target at ``variant`` (✗ where missed, – where not run)."""
+    lines = [f"## Targets at the current defaults (`{variant}`)", "",
+             f"✗ marks a missed target: gap to the forest ≥ {MIN_GAP}, sd of the mean R² ≤ "
+             f"{MAX_SD}, sd of the last task's R² ≤ {MAX_SD_LAST}, prospective − replay ≥ "
+             f"{MAX_LOSS_TO_REPLAY}; – not run. **sd w/o last** is the sd over seeds of the "
+             "mean over every task but the last (how much of the spread one task makes). "
+             f"**time ×** is replay's training time at `{variant}` over `{baseline}`'s "
+             "(medians of separate runs). The forest row is the floor itself: its spread over "
+             "its own `random_state` is the test parts' noise.", "",
+             "| dataset | model | gap | sd mean | sd w/o last | sd last | prosp − replay (p) "
+             "| time × |", "|---|---|---|---|---|---|---|---|"]
+    frame = pd.DataFrame(records)
+    for dataset in BENCHMARKS:
+        part = table[table["dataset"] == dataset]
+        forest = part[(part["model"] == "forest")]["mean_r2"]
+        if forest.empty:
+            continue
+        tasks = list(BENCHMARKS[dataset].tasks)
+        test = paired(records, dataset, variant)
+        times = part.set_index(["variant", "model"])["train_s_per_stream"]
+        ratio = (times.get((variant, "replay"), np.nan) / times.get((baseline, "replay"), np.nan))
+        for model in ("forest", "replay", "prospective", "pnn", "gem", "joint"):
+            # The forest's own spread over its random_state says how noisy the test parts are.
+            at = f"classic-w{window_of(variant)}" if model == "forest" else variant
+            row = part[(part["variant"] == at) & (part["model"] == model)]
+            if row.empty:
+                lines.append(f"| {dataset} | {model} | – | – | – | – | – | – |")
+                continue
+            r = row.iloc[0]
+            rehearses = model in ("replay", "prospective")
+            early = frame[(frame["dataset"] == dataset) & (frame["variant"] == at)
+                          & (frame["model"] == model) & (frame["task"] != tasks[-1])]
+            sd_early = early.groupby("seed")["r2"].mean().std(ddof=1)
+            gap = r["mean_r2"] - forest.iloc[0]
+            versus = "–"
+            if model == "prospective" and test and np.isfinite(test["mean_diff"]):
+                versus = (_mark(test["mean_diff"], test["mean_diff"] >= MAX_LOSS_TO_REPLAY)
+                          + f" ({test['p']:.2g})")
+            lines.append(
+                f"| {dataset} | {model} | {_mark(gap, gap >= MIN_GAP if rehearses else None)} | "
+                f"{r['sd_r2']:.3f}{'' if r['sd_r2'] <= MAX_SD else ' ✗'} | {sd_early:.3f} | "
+                f"{r['sd_last_r2']:.3f}{'' if r['sd_last_r2'] <= MAX_SD_LAST else ' ✗'} | "
+                f"{versus} | {f'{ratio:.1f}' if model == 'replay' and np.isfinite(ratio) else '–'} |")
+    return lines + [""]
+
+
 def render(results):
     records = results["records"]
     table = summarise(records)
@@ -262,6 +318,7 @@ def render(results):
              "(`min_steps=0`), **old** the defaults before the accuracy issue; a record is "
              "filed under the variant whose parameters it ran with, whatever the defaults "
              "were at its code revision (the runs of `new+min_steps2000` are `new`).", ""]
+    lines += targets(records, table)
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
         if part.empty:

@@ -1,0 +1,56 @@
+"""The accuracy benchmark's report is what its script renders from the recorded results,
+and every record says which committed code produced it."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+FOLDER = Path(__file__).resolve().parents[2] / "benchmarks" / "accuracy"
+
+
+@pytest.fixture(scope="module")
+def benchmark():
+    spec = importlib.util.spec_from_file_location("accuracy_benchmark", FOLDER / "run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def results():
+    return json.loads((FOLDER / "results.json").read_text())
+
+
+def test_results_md_is_rendered_from_results_json(benchmark, results):
+    # Fails when records were merged without ``run.py --report-only`` (or the md was edited).
+    assert benchmark.render(results) == (FOLDER / "results.md").read_text()
+
+
+def test_every_record_comes_from_a_recorded_clean_run(results):
+    runs = {run["revision"] for run in results["runs"]}
+    assert all(not revision.endswith("-dirty") for revision in runs)
+    assert {record["revision"] for record in results["records"]} <= runs
+
+
+def test_records_are_filed_under_known_variants_and_models(benchmark, results):
+    for record in results["records"]:
+        assert record["model"] in benchmark.MODELS
+        assert record["variant"] in benchmark.VARIANTS or record["variant"].startswith(
+            "classic-w"), record["variant"]
+
+
+def test_targets_mark_a_missed_target(benchmark):
+    # Two seeds of one dataset: replay 0.10 under the forest, so its gap carries the mark.
+    records = [{"dataset": "opencap", "variant": variant, "model": model, "stream": "s",
+                "seed": seed, "task": task, "r2": r2, "train_seconds": 1.0}
+               for seed in (0, 1)
+               for task in benchmark.BENCHMARKS["opencap"].tasks
+               for variant, model, r2 in (("classic-w32", "forest", 0.9),
+                                          ("new", "replay", 0.8 + 0.001 * seed))]
+    lines = benchmark.targets(records, benchmark.summarise(records))
+    replay = next(line for line in lines if line.startswith("| opencap | replay |"))
+    forest = next(line for line in lines if line.startswith("| opencap | forest |"))
+    assert "-0.100 ✗" in replay and "✗" not in forest
+    assert next(line for line in lines if line.startswith("| opencap | pnn |")).count("–") == 6
