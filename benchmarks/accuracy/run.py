@@ -79,6 +79,10 @@ VARIANTS = {
     # samples: 82 of them decide early stopping).
     "new0+patience30": ({"min_steps": 0, "patience": 30}, {}),
     "new0+epochs60": ({"min_steps": 0, "max_epochs": 60}, {}),
+    # Window length against the sampling rate: 32 samples are 0.32 s at 100 Hz (EPIC,
+    # OpenCap, Hamner) and 0.53 s at 60 fps (CMU).
+    "new0+window16": ({"min_steps": 0, "window": 16}, {}),
+    "new0+window64": ({"min_steps": 0, "window": 64}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
