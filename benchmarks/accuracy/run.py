@@ -75,6 +75,9 @@ VARIANTS = {
     # Imagine only from a g that beats persistence on the task's validation transitions.
     "new+prospective_skilled": ({}, {"prospective": {"imagine_if": "skilled"}}),
     "new0+prospective_skilled": ({"min_steps": 0}, {"prospective": {"imagine_if": "skilled"}}),
+    # The paper's two prospective settings, one at a time, at the cheaper min_steps=0.
+    "new0+prospective_shared": ({"min_steps": 0}, {"prospective": {"budget": "shared"}}),
+    "new0+prospective_always": ({"min_steps": 0}, {"prospective": {"imagine_if": "always"}}),
     # Training stability on short tasks (OpenCap's last task, drop jump, has 410 training
     # samples: 82 of them decide early stopping).
     "new0+patience30": ({"min_steps": 0, "patience": 30}, {}),

@@ -20,10 +20,19 @@ class Prospective(Strategy):
     rebuilt with the current ``f``: for a kept validation step ``k``,
     ``x̂_k = g_t(x_{k-1}, f(window ending at k-1))`` replaces ``x_k`` in the
     window ending at ``k``, and the pair (that window, ``y_k``) is rehearsed.
-    Originals and imagined windows share one quota, so prospective rehearsal
-    never rehearses more samples than conventional replay.
+    By default (``budget="extra"``) every original replay would rehearse is kept and
+    the imagined windows come on top; ``budget="shared"`` is the paper's setting, in
+    which originals and imagined windows share one quota. By default
+    (``imagine_if="responds"``) a task whose ``g_t`` ignores the angle rehearses
+    replay's originals only; ``imagine_if="always"`` is the paper's setting. So at the
+    defaults prospective rehearsal rehearses at least what replay does.
 
-    Extensions (the defaults are the paper's method):
+    What it is for: robustness to the model's own errors when its predictions drive
+    its next inputs (closed loop; ``docs/closed_loop.md`` says when it is worth its
+    cost). Open loop, on recorded data, it ties replay within seed noise
+    (``benchmarks/accuracy/results.md``).
+
+    Extensions beyond the paper (their defaults are the paper's method):
 
     - ``horizon`` H > 1: roll ``g`` forward H steps on ``f``'s own predictions
       (``x̂_{k+j} = g(x̂_{k+j-1}, f(window ending at x̂_{k+j-1}))``) and rehearse the
@@ -92,7 +101,7 @@ class Prospective(Strategy):
         rehearsal rehearses as many samples as replay, half of them imagined, and so half
         as many distinct time steps. The measurements behind the default are in
         ``benchmarks/accuracy/results.md``.
-    imagine_if : {"always", "responds"}, default="responds"
+    imagine_if : {"always", "responds", "skilled"}, default="responds"
         ``"responds"`` (the default) imagines only with a ``g_t`` (or coupling) that
         responds to the commanded angle (its ``dynamics_sensitivity_`` does not report
         ``ignores_angle``): a model that ignores the angle imagines samples that do not
