@@ -83,7 +83,8 @@ VARIANTS = {
     "new0+patience30": ({"min_steps": 0, "patience": 30}, {}),
     "new0+epochs60": ({"min_steps": 0, "max_epochs": 60}, {}),
     # Window length against the sampling rate: 32 samples are 0.32 s at 100 Hz (EPIC,
-    # OpenCap, Hamner) and 0.53 s at 60 fps (CMU).
+    # OpenCap, Hamner) and 0.53 s at 60 fps (CMU). On CMU window 64 cannot run: its run
+    # clip has 60 samples, fewer than 64 / 0.8 (the estimator says so and fails the cell).
     "new0+window16": ({"min_steps": 0, "window": 16}, {}),
     "new0+window64": ({"min_steps": 0, "window": 64}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),

@@ -56,7 +56,14 @@ BASE_PARAMETERS = """\
     head_hidden : int, default=32
         Hidden width of each two-layer head.
     window : int, default=32
-        Length of the causal window of sensor samples.
+        Length of the causal window of sensor samples. It is counted in samples, so
+        its span is ``window / sampling rate``: 32 samples are 0.32 s at 100 Hz and
+        0.53 s at 60 Hz. Choose it as a span of about a third of a second or more: on
+        EPIC's treadmill walking (100 Hz) halving or doubling it left the accuracy
+        unchanged, while on CMU (60 Hz) halving it lost accuracy (the window ablations in
+        ``benchmarks/accuracy/results.md``). Every task needs more than
+        ``window / (1 - validation_fraction)`` samples (its training part must hold a
+        window), so the shortest task bounds it.
     rehearsal_size : int, default=3000
         Maximum number of rehearsal samples over all tasks (the paper's 3k),
         shared equally between tasks.
