@@ -265,11 +265,12 @@ def targets(records, table, variant="new", baseline="new0"):
              f"{MAX_SD}, sd of the last task's R² ≤ {MAX_SD_LAST}, prospective − replay ≥ "
              f"{MAX_LOSS_TO_REPLAY}; – not run. **sd w/o last** is the sd over seeds of the "
              "mean over every task but the last (how much of the spread one task makes). "
-             f"**time ×** is replay's training time at `{variant}` over `{baseline}`'s "
-             "(medians of separate runs). The forest row is the floor itself: its spread over "
+             f"**train s** is the model's median training seconds per stream at `{variant}`, "
+             f"beside (in brackets) replay's at `{baseline}`: separate runs, under different "
+             "loads of the machine, so the ratio is rough. The forest row is the floor itself: its spread over "
              "its own `random_state` is the test parts' noise.", "",
              "| dataset | model | gap | sd mean | sd w/o last | sd last | prosp − replay (p) "
-             "| time × |", "|---|---|---|---|---|---|---|---|"]
+             "| train s |", "|---|---|---|---|---|---|---|---|"]
     frame = pd.DataFrame(records)
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
@@ -279,7 +280,7 @@ def targets(records, table, variant="new", baseline="new0"):
         tasks = list(BENCHMARKS[dataset].tasks)
         test = paired(records, dataset, variant)
         times = part.set_index(["variant", "model"])["train_s_per_stream"]
-        ratio = (times.get((variant, "replay"), np.nan) / times.get((baseline, "replay"), np.nan))
+        base_seconds = times.get((baseline, "replay"), np.nan)
         for model in ("forest", "replay", "prospective", "pnn", "gem", "joint"):
             # The forest's own spread over its random_state says how noisy the test parts are.
             at = f"classic-w{window_of(variant)}" if model == "forest" else variant
@@ -301,7 +302,8 @@ def targets(records, table, variant="new", baseline="new0"):
                 f"| {dataset} | {model} | {_mark(gap, gap >= MIN_GAP if rehearses else None)} | "
                 f"{r['sd_r2']:.3f}{'' if r['sd_r2'] <= MAX_SD else ' ✗'} | {sd_early:.3f} | "
                 f"{r['sd_last_r2']:.3f}{'' if r['sd_last_r2'] <= MAX_SD_LAST else ' ✗'} | "
-                f"{versus} | {f'{ratio:.1f}' if model == 'replay' and np.isfinite(ratio) else '–'} |")
+                f"{versus} | {r['train_s_per_stream']:.0f}"
+                f"{f' ({base_seconds:.0f})' if model == 'replay' and np.isfinite(base_seconds) else ''} |")
     return lines + [""]
 
 
