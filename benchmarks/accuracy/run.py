@@ -219,7 +219,9 @@ def summarise(records):
         tasks = list(BENCHMARKS[dataset].tasks)
         # Mean over tasks (and subjects) per seed, then mean and sd over seeds.
         per_seed = part.groupby("seed")["r2"].mean()
-        last = part[part["task"] == tasks[-1]].groupby("seed")["r2"].mean()
+        is_last = part["task"] == tasks[-1]
+        last = part[is_last].groupby("seed")["r2"].mean()
+        earlier = part[~is_last].groupby("seed")["r2"].mean()
         worst = part.groupby("task")["r2"].mean().min()
         time_per_stream = part.groupby(["seed", "stream"])["train_seconds"].first()
         rows.append({"dataset": dataset, "variant": variant, "model": model,
@@ -227,6 +229,8 @@ def summarise(records):
                      "sd_r2": per_seed.std(ddof=1) if per_seed.size > 1 else np.nan,
                      "last_r2": last.mean(),
                      "sd_last_r2": last.std(ddof=1) if last.size > 1 else np.nan,
+                     "sd_r2_without_last": (earlier.std(ddof=1) if earlier.size > 1
+                                            else np.nan),
                      "worst_task_r2": worst,
                      "train_s_per_stream": time_per_stream.median()})
     return pd.DataFrame(rows)
@@ -254,11 +258,12 @@ def paired(records, dataset, variant, a="prospective", b="replay"):
 MIN_GAP, MAX_SD, MAX_SD_LAST, MAX_LOSS_TO_REPLAY = -0.01, 0.02, 0.03, -0.005
 
 
-def _mark(value, ok):
-    return f"{value:+.3f}" + ("" if ok else " ✗") if ok is not None else f"{value:+.3f}"
+def _mark(text, ok):
+    """``text``, with ✗ when a target was missed (``ok`` False; None: no target)."""
+    return text if ok is None or ok else f"{text} ✗"
 
 
-def targets(records, table, variant="new", baseline="new0"):
+def targets(table, records, variant="new", baseline="new0"):
     """One row per dataset: each target at ``variant`` (✗ where missed, – where not run)."""
     lines = [f"## Targets at the current defaults (`{variant}`)", "",
              f"✗ marks a missed target: gap to the forest ≥ {MIN_GAP}, sd of the mean R² ≤ "
@@ -267,43 +272,38 @@ def targets(records, table, variant="new", baseline="new0"):
              "mean over every task but the last (how much of the spread one task makes). "
              f"**train s** is the model's median training seconds per stream at `{variant}`, "
              f"beside (in brackets) replay's at `{baseline}`: separate runs, under different "
-             "loads of the machine, so the ratio is rough. The forest row is the floor itself: its spread over "
-             "its own `random_state` is the test parts' noise.", "",
+             "loads of the machine, so the ratio is rough. The forest row is the floor "
+             "itself: its spread over its own `random_state` is the test parts' noise.", "",
              "| dataset | model | gap | sd mean | sd w/o last | sd last | prosp − replay (p) "
              "| train s |", "|---|---|---|---|---|---|---|---|"]
-    frame = pd.DataFrame(records)
+    forest_variant = f"classic-w{window_of(variant)}"
     for dataset in BENCHMARKS:
-        part = table[table["dataset"] == dataset]
-        forest = part[(part["model"] == "forest")]["mean_r2"]
-        if forest.empty:
+        part = table[table["dataset"] == dataset].set_index(["variant", "model"])
+        if (forest_variant, "forest") not in part.index:
             continue
-        tasks = list(BENCHMARKS[dataset].tasks)
+        forest_mean = part.loc[(forest_variant, "forest"), "mean_r2"]
         test = paired(records, dataset, variant)
-        times = part.set_index(["variant", "model"])["train_s_per_stream"]
-        base_seconds = times.get((baseline, "replay"), np.nan)
         for model in ("forest", "replay", "prospective", "pnn", "gem", "joint"):
-            # The forest's own spread over its random_state says how noisy the test parts are.
-            at = f"classic-w{window_of(variant)}" if model == "forest" else variant
-            row = part[(part["variant"] == at) & (part["model"] == model)]
-            if row.empty:
+            key = (forest_variant if model == "forest" else variant, model)
+            if key not in part.index:
                 lines.append(f"| {dataset} | {model} | – | – | – | – | – | – |")
                 continue
-            r = row.iloc[0]
-            rehearses = model in ("replay", "prospective")
-            early = frame[(frame["dataset"] == dataset) & (frame["variant"] == at)
-                          & (frame["model"] == model) & (frame["task"] != tasks[-1])]
-            sd_early = early.groupby("seed")["r2"].mean().std(ddof=1)
-            gap = r["mean_r2"] - forest.iloc[0]
+            r = part.loc[key]
+            gap = r["mean_r2"] - forest_mean
             versus = "–"
             if model == "prospective" and test and np.isfinite(test["mean_diff"]):
-                versus = (_mark(test["mean_diff"], test["mean_diff"] >= MAX_LOSS_TO_REPLAY)
-                          + f" ({test['p']:.2g})")
-            lines.append(
-                f"| {dataset} | {model} | {_mark(gap, gap >= MIN_GAP if rehearses else None)} | "
-                f"{r['sd_r2']:.3f}{'' if r['sd_r2'] <= MAX_SD else ' ✗'} | {sd_early:.3f} | "
-                f"{r['sd_last_r2']:.3f}{'' if r['sd_last_r2'] <= MAX_SD_LAST else ' ✗'} | "
-                f"{versus} | {r['train_s_per_stream']:.0f}"
-                f"{f' ({base_seconds:.0f})' if model == 'replay' and np.isfinite(base_seconds) else ''} |")
+                versus = _mark(f"{test['mean_diff']:+.3f}",
+                               test["mean_diff"] >= MAX_LOSS_TO_REPLAY) + f" ({test['p']:.2g})"
+            seconds = f"{r['train_s_per_stream']:.0f}"
+            if model == "replay" and (baseline, "replay") in part.index:
+                seconds += f" ({part.loc[(baseline, 'replay'), 'train_s_per_stream']:.0f})"
+            rehearses = model in ("replay", "prospective")
+            cells = [_mark(f"{gap:+.3f}", gap >= MIN_GAP if rehearses else None),
+                     _mark(f"{r['sd_r2']:.3f}", r["sd_r2"] <= MAX_SD),
+                     f"{r['sd_r2_without_last']:.3f}",
+                     _mark(f"{r['sd_last_r2']:.3f}", r["sd_last_r2"] <= MAX_SD_LAST),
+                     versus, seconds]
+            lines.append(f"| {dataset} | {model} | " + " | ".join(cells) + " |")
     return lines + [""]
 
 
@@ -328,7 +328,7 @@ def render(results):
              "(`min_steps=0`), **old** the defaults before the accuracy issue; a record is "
              "filed under the variant whose parameters it ran with, whatever the defaults "
              "were at its code revision (the runs of `new+min_steps2000` are `new`).", ""]
-    lines += targets(records, table)
+    lines += targets(table, records)
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
         if part.empty:

@@ -49,7 +49,7 @@ def test_targets_mark_a_missed_target(benchmark):
                for task in benchmark.BENCHMARKS["opencap"].tasks
                for variant, model, r2 in (("classic-w32", "forest", 0.9),
                                           ("new", "replay", 0.8 + 0.001 * seed))]
-    lines = benchmark.targets(records, benchmark.summarise(records))
+    lines = benchmark.targets(benchmark.summarise(records), records)
     replay = next(line for line in lines if line.startswith("| opencap | replay |"))
     forest = next(line for line in lines if line.startswith("| opencap | forest |"))
     assert "-0.100 ✗" in replay and "✗" not in forest
