@@ -1,0 +1,49 @@
+"""The closed-loop benchmark keeps one run per configuration, and its report is what its
+script renders from the recorded runs."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+FOLDER = Path(__file__).resolve().parents[2] / "benchmarks" / "closed_loop"
+
+
+@pytest.fixture(scope="module")
+def benchmark():
+    spec = importlib.util.spec_from_file_location("closed_loop_benchmark", FOLDER / "run.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return json.loads((FOLDER / "results.json").read_text())["runs"]
+
+
+def test_results_md_is_rendered_from_results_json(benchmark, runs):
+    assert benchmark.render(runs) == (FOLDER / "results.md").read_text()
+
+
+def test_each_run_is_filed_under_its_own_configuration(benchmark, runs):
+    # A run with other couplings or sensing must not replace the default configuration's.
+    for key, run in runs.items():
+        meta = run["meta"]
+        budget = next(b for b, epochs in benchmark.BUDGETS.items()
+                      if epochs == meta["setup"]["estimator_params"].get("max_epochs"))
+        assert key == benchmark.run_key(budget, meta["couplings"], meta["sensing"])
+        assert not meta["revision"].endswith("-dirty")
+
+
+def test_run_keys_and_their_order(benchmark):
+    default = benchmark.run_key("reduced", benchmark.COUPLINGS, benchmark.SENSING)
+    learned = benchmark.run_key("reduced", "g,g-rollout", benchmark.SENSING)
+    onboard = benchmark.run_key("default", benchmark.COUPLINGS, ("onboard",))
+    assert default == "reduced"
+    assert len({default, learned, onboard}) == 3
+    runs = dict.fromkeys([onboard, learned, default])
+    assert benchmark.ordered(runs) == [default, learned, onboard]
+    assert benchmark.figure_key(runs) == onboard
+    assert benchmark.figure_key(dict.fromkeys([learned, default])) == default
