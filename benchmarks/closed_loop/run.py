@@ -23,14 +23,19 @@ Each configuration (budget, couplings, sensing) is kept as its own run in
 shows every recorded run.
 
 - the default configuration, ``--budget reduced`` with couplings ``kinematic,structured``
-  and both sensing scenarios (``max_epochs=2``, 10 seeds; about 15 min alone on 2 cores);
+  and both sensing scenarios (``max_epochs=2``, 10 seeds; 193 s recorded alone on 2 cores);
 - ``--couplings g,g-rollout,g-ensemble``: the learned dynamics models, a run of their own
   (the costliest couplings, kept out of the default configuration for its time);
-- ``--budget default``: the estimators' default budget (hours on 2 cores).
+- ``--budget default``: the estimators' default budget;
+- ``--first-seed 10 --primary "onboard, nominal: prospective structured"``: a replication
+  on fresh seeds that also tests the named comparisons as a family of their own
+  (Bonferroni over those alone; several texts separated by ``;``): a confirmatory test of
+  hypotheses an earlier run raised.
 
 Run: ``python benchmarks/closed_loop/run.py [--budget reduced|default] [--seeds 10]
-[--jobs 2] [--horizons 10] [--couplings kinematic,structured] [--sensing onboard,full]``
-(``--report-only`` re-renders from results.json). Writes ``results.json``, ``results.md`` and
+[--first-seed 0] [--jobs 2] [--horizons 10] [--couplings kinematic,structured]
+[--sensing onboard,full] [--primary TEXT]`` (``--report-only`` re-renders from
+results.json). Writes ``results.json``, ``results.md`` and
 ``closed_loop_error.png`` (a default-budget run's curves once one is recorded).
 """
 
@@ -58,7 +63,7 @@ BUDGETS = {"reduced": 2, "default": None}
 COUPLINGS = "kinematic,structured"
 
 
-def run_key(budget, couplings, sensing):
+def run_key(budget, couplings, sensing, seeds=range(10)):
     """The results.json key of a configuration: its budget, plus what differs from the
     default configuration."""
     key = budget
@@ -66,6 +71,8 @@ def run_key(budget, couplings, sensing):
         key += f", couplings {couplings}"
     if tuple(sensing) != SENSING:
         key += f", sensing {','.join(sensing)}"
+    if list(seeds) != list(range(10)):
+        key += f", seeds {seeds[0]}-{seeds[-1]}"
     return key
 
 
@@ -81,8 +88,9 @@ def prospective_models(frame):
     return [m for m in dict.fromkeys(frame["model"]) if m.startswith("prospective")]
 
 
-def comparisons(seeds, metric):
-    """Each prospective variant vs replay and vs its matched-noise control, per scenario."""
+def comparisons(seeds, metric, primary=()):
+    """Each prospective variant vs replay and vs its matched-noise control, per scenario
+    (only the comparisons whose name contains one of ``primary``, when given)."""
     pairs = {}
     for sensing in SENSING:
         for plant in PLANTS:
@@ -93,8 +101,9 @@ def comparisons(seeds, metric):
             for model in prospective_models(part):
                 for other in ("replay", model.replace("prospective", "matched noise")):
                     if other in values:
-                        pairs[f"{sensing}, {plant}: {model} vs {other}"] = (
-                            values[model].to_numpy(), values[other].to_numpy())
+                        name = f"{sensing}, {plant}: {model} vs {other}"
+                        if not primary or any(text in name for text in primary):
+                            pairs[name] = (values[model].to_numpy(), values[other].to_numpy())
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # scipy's notes on ties and exact p-values
         table = compare_many(pairs)
@@ -192,14 +201,21 @@ def render_run(run, key):
                     f"{'' if imagines.isna().all() else f'{imagines.mean():.2f}'} | "
                     f"{r['train_seconds'].mean() / replay_time:.2f}x |")
             lines.append("")
-    for metric, label, better in (("closed_r2", "closed-loop R²", "positive"),
-                                  ("closed_rmse", "closed-loop RMSE (deg)", "negative")):
-        table = pd.DataFrame(run["comparisons"][metric]).T
-        lines += [f"### Wilcoxon signed-rank tests on {label}, paired by seed", "",
-                  f"Two-sided, Bonferroni-corrected over the {len(table)} comparisons of this "
-                  f"table. Difference = first minus second ({better}: the prospective variant "
-                  f"is better); wins = seeds (of {n}) in which the prospective variant is "
-                  "better.", "",
+    families = [("comparisons", "")]
+    if run.get("primary"):
+        families.insert(0, ("primary", "Confirmatory: the comparisons named by `--primary "
+                            f"{'; '.join(meta['primary'])}`, a family of their own. "))
+    for (family, intro), (metric, label, better) in (
+            (f, m) for f in families
+            for m in (("closed_r2", "closed-loop R²", "positive"),
+                      ("closed_rmse", "closed-loop RMSE (deg)", "negative"))):
+        table = pd.DataFrame(run[family][metric]).T
+        title = "Confirmatory Wilcoxon" if family == "primary" else "Wilcoxon"
+        lines += [f"### {title} signed-rank tests on {label}, paired by seed", "",
+                  f"{intro}Two-sided, Bonferroni-corrected over the {len(table)} comparisons "
+                  f"of this table. Difference = first minus second ({better}: the prospective "
+                  f"variant is better); wins = seeds (of {n}) in which the prospective variant "
+                  "is better.", "",
                   "| comparison | mean diff | median diff | wins | p | p corrected | |",
                   "|---|---|---|---|---|---|---|"]
         for name, row in table.iterrows():
@@ -246,7 +262,13 @@ def main(argv=None):
     parser.add_argument("--budget", choices=tuple(BUDGETS), default="reduced",
                         help="reduced: max_epochs=2, about 15 min (default); default: the "
                              "estimators' default budget (hours)")
-    parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1 (default 10)")
+    parser.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
+    parser.add_argument("--first-seed", type=int, default=0,
+                        help="the first seed (default 0: seeds 0..N-1)")
+    parser.add_argument("--primary", default="",
+                        help="semicolon-separated texts naming the comparisons of a "
+                             "confirmatory family, e.g. 'onboard, nominal: prospective "
+                             "structured'")
     parser.add_argument("--jobs", type=int, default=2, help="parallel jobs (default 2)")
     parser.add_argument("--horizons", default="10",
                         help="comma-separated imagination horizons (default 10)")
@@ -274,20 +296,25 @@ def main(argv=None):
                                         tuple(args.couplings.split(",")))
         except ValueError as error:
             parser.error(str(error))
-        frame = closed_loop_study(seeds=range(args.seeds), sensing=sensing, models=models,
+        seed_range = range(args.first_seed, args.first_seed + args.seeds)
+        primary = tuple(t.strip() for t in args.primary.split(";") if t.strip())
+        frame = closed_loop_study(seeds=seed_range, sensing=sensing, models=models,
                                   max_epochs=BUDGETS[args.budget], n_jobs=args.jobs)
         seeds = per_seed(frame)
-        key = run_key(args.budget, args.couplings, sensing)
+        key = run_key(args.budget, args.couplings, sensing, seed_range)
         runs[key] = {
             "meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d"),
                      "seconds": time.perf_counter() - start, "jobs": args.jobs,
                      "sensing": list(sensing), "couplings": args.couplings,
+                     "seeds": list(seed_range), "primary": list(primary),
                      "machine": f"{os.cpu_count()} cores, {platform.machine()}",
                      "setup": frame.attrs["setup"]},
             "per_seed": seeds.to_dict(orient="records"),
             "per_task": frame.to_dict(orient="records"),
             "comparisons": {m: comparisons(seeds, m).to_dict(orient="index")
                             for m in ("closed_r2", "closed_rmse")},
+            **({"primary": {m: comparisons(seeds, m, primary).to_dict(orient="index")
+                            for m in ("closed_r2", "closed_rmse")}} if primary else {}),
         }
         if figure_key(runs) == key:
             plot(frame, args.out / "closed_loop_error.png")

@@ -47,3 +47,31 @@ def test_run_keys_and_their_order(benchmark):
     assert benchmark.ordered(runs) == [default, learned, onboard]
     assert benchmark.figure_key(runs) == onboard
     assert benchmark.figure_key(dict.fromkeys([learned, default])) == default
+
+
+def test_a_replication_on_other_seeds_gets_its_own_key(benchmark):
+    assert benchmark.run_key("reduced", benchmark.COUPLINGS, benchmark.SENSING,
+                             range(10, 20)) == "reduced, seeds 10-19"
+
+
+def test_the_primary_family_is_corrected_over_its_own_comparisons(benchmark):
+    import numpy as np
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    models = ["replay", "prospective a H10", "matched noise a H10", "prospective b H10",
+              "matched noise b H10"]
+    rows = [{"sensing": "onboard", "plant": "nominal", "model": m, "seed": s,
+             "closed_r2": (0.5 if m.startswith("prospective") else 0.0) + rng.normal(0, .01)}
+            for m in models for s in range(10)]
+    seeds = pd.DataFrame(rows)
+    every = benchmark.comparisons(seeds, "closed_r2")
+    primary = benchmark.comparisons(seeds, "closed_r2", ("prospective a",))
+    assert len(every) == 4
+    assert list(primary.index) == ["onboard, nominal: prospective a H10 vs replay",
+                                   "onboard, nominal: prospective a H10 vs matched noise a H10"]
+    # Same raw p-values, a family half the size: half the correction.
+    name = primary.index[0]
+    assert primary.loc[name, "pvalue"] == every.loc[name, "pvalue"]
+    assert primary.loc[name, "pvalue_corrected"] < every.loc[name, "pvalue_corrected"]
+    assert (primary["wins"] == 10).all()
