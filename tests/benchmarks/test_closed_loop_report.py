@@ -33,7 +33,8 @@ def test_each_run_is_filed_under_its_own_configuration(benchmark, runs):
         meta = run["meta"]
         budget = next(b for b, epochs in benchmark.BUDGETS.items()
                       if epochs == meta["setup"]["estimator_params"].get("max_epochs"))
-        assert key == benchmark.run_key(budget, meta["couplings"], meta["sensing"])
+        seeds = meta.get("seeds", list(range(10)))  # runs before --first-seed: 0-9
+        assert key == benchmark.run_key(budget, meta["couplings"], meta["sensing"], seeds)
         assert not meta["revision"].endswith("-dirty")
 
 
