@@ -83,11 +83,17 @@ class Prospective(Strategy):
         Dynamics models per task: with more than one, ``g_t`` is an ensemble
         (:class:`skprospective.nn.DynamicsEnsemble`, members trained from different
         initialisations on the same transitions) that imagines with the members' mean.
+        Assumes that where the members disagree the imagined state has left the data.
+        Like a single ``g_t`` it need not respond to the command: on the closed-loop
+        benchmark it responded less than one ``g_t`` (``benchmarks/closed_loop/``).
     dynamics_rollout : int, default=1
         Steps of ``g_t``'s training loss: 1 is the paper's one-step loss; ``R > 1`` unrolls
         ``g_t`` on the recorded angles for R steps and penalises every predicted sample
         (:class:`skprospective.nn.Rollout`), so that rollouts over the ``horizon`` it
-        is used at drift less. Needs ``dynamics_history=1``.
+        is used at drift less. Needs ``dynamics_history=1``. It fixes drift, not a ``g_t``
+        that ignores the command (the closed-loop benchmark measured a smaller response
+        to the command with it); for that use a ``coupling`` with an explicit command
+        pathway (:class:`~skprospective.simulation.StructuredCoupling`).
     max_disagreement : float or None, default=None
         With an ensemble, stop an imagined rollout at the step where the members' spread
         (their sd, averaged over the standardised features) exceeds this: the imagined
