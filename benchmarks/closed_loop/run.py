@@ -40,6 +40,7 @@ results.json). Writes ``results.json``, ``results.md`` and
 """
 
 import argparse
+import itertools
 import json
 import os
 import platform
@@ -201,16 +202,17 @@ def render_run(run, key):
                     f"{'' if imagines.isna().all() else f'{imagines.mean():.2f}'} | "
                     f"{r['train_seconds'].mean() / replay_time:.2f}x |")
             lines.append("")
-    families = [("comparisons", "")]
+    # (results key, heading, intro): the confirmatory family first when there is one.
+    families = [("comparisons", "Wilcoxon", "")]
     if run.get("primary"):
-        families.insert(0, ("primary", "Confirmatory: the comparisons named by `--primary "
+        families.insert(0, ("primary", "Confirmatory Wilcoxon",
+                            "Confirmatory: the comparisons named by `--primary "
                             f"{'; '.join(meta['primary'])}`, a family of their own. "))
-    for (family, intro), (metric, label, better) in (
-            (f, m) for f in families
-            for m in (("closed_r2", "closed-loop R²", "positive"),
-                      ("closed_rmse", "closed-loop RMSE (deg)", "negative"))):
+    metrics = (("closed_r2", "closed-loop R²", "positive"),
+               ("closed_rmse", "closed-loop RMSE (deg)", "negative"))
+    for (family, title, intro), (metric, label, better) in itertools.product(families,
+                                                                                metrics):
         table = pd.DataFrame(run[family][metric]).T
-        title = "Confirmatory Wilcoxon" if family == "primary" else "Wilcoxon"
         lines += [f"### {title} signed-rank tests on {label}, paired by seed", "",
                   f"{intro}Two-sided, Bonferroni-corrected over the {len(table)} comparisons "
                   f"of this table. Difference = first minus second ({better}: the prospective "
@@ -227,10 +229,15 @@ def render_run(run, key):
     return lines
 
 
+def budget_of(key):
+    """The budget a ``run_key`` starts with."""
+    return key.split(",")[0]
+
+
 def ordered(runs):
     """Run keys by budget (reduced first), the default configuration first within one."""
     def rank(key):
-        budget = key.split(",")[0]
+        budget = budget_of(key)
         return (list(BUDGETS).index(budget) if budget in BUDGETS else len(BUDGETS),
                 key != budget, key)
     return sorted(runs, key=rank)
@@ -239,7 +246,7 @@ def ordered(runs):
 def figure_key(runs):
     """The run the figure shows: the first default-budget run, else the first run."""
     order = ordered(runs)
-    return next((k for k in order if k.split(",")[0] == "default"), order[0])
+    return next((k for k in order if budget_of(k) == "default"), order[0])
 
 
 def render(runs):
@@ -260,8 +267,8 @@ def render(runs):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", choices=tuple(BUDGETS), default="reduced",
-                        help="reduced: max_epochs=2, about 15 min (default); default: the "
-                             "estimators' default budget (hours)")
+                        help="reduced: max_epochs=2, about 3 min (default); default: the "
+                             "estimators' default budget (about 1 h per sensing scenario)")
     parser.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
     parser.add_argument("--first-seed", type=int, default=0,
                         help="the first seed (default 0: seeds 0..N-1)")

@@ -1,21 +1,18 @@
 """The accuracy benchmark's report is what its script renders from the recorded results,
 and every record says which committed code produced it."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-FOLDER = Path(__file__).resolve().parents[2] / "benchmarks" / "accuracy"
+from tests.benchmarks.helpers import BENCHMARKS, load_script
+
+FOLDER = BENCHMARKS / "accuracy"
 
 
 @pytest.fixture(scope="module")
 def benchmark():
-    spec = importlib.util.spec_from_file_location("accuracy_benchmark", FOLDER / "run.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("accuracy")
 
 
 @pytest.fixture(scope="module")

@@ -1,21 +1,18 @@
 """The closed-loop benchmark keeps one run per configuration, and its report is what its
 script renders from the recorded runs."""
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-FOLDER = Path(__file__).resolve().parents[2] / "benchmarks" / "closed_loop"
+from tests.benchmarks.helpers import BENCHMARKS, load_script
+
+FOLDER = BENCHMARKS / "closed_loop"
 
 
 @pytest.fixture(scope="module")
 def benchmark():
-    spec = importlib.util.spec_from_file_location("closed_loop_benchmark", FOLDER / "run.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("closed_loop")
 
 
 @pytest.fixture(scope="module")

@@ -1,12 +1,10 @@
 """Every benchmark folder: one entry script ``run.py`` whose ``--help`` works, results named
 ``results.json`` / ``results.md``, and a row in ``benchmarks/README.md``."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+from tests.benchmarks.helpers import BENCHMARKS, load_script
+
 FOLDERS = sorted(p for p in BENCHMARKS.iterdir() if p.is_dir() and not p.name.startswith((".", "_")))
 #: Files beside the results that are not results: the folder's own notes, the strategy
 #: benchmark's cross-run summary and rerun script, the reproduction's report, figures.
@@ -36,9 +34,7 @@ def test_the_index_has_a_row_per_folder(folder):
 
 @pytest.mark.parametrize("folder", FOLDERS, ids=lambda p: p.name)
 def test_help_works(folder, capsys):
-    spec = importlib.util.spec_from_file_location(f"benchmark_{folder.name}", folder / "run.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)  # imports cleanly, runs nothing
+    module = load_script(folder.name)  # imports cleanly, runs nothing
     with pytest.raises(SystemExit) as exit_:
         module.main(["--help"])
     assert exit_.value.code == 0

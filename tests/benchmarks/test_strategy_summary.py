@@ -4,22 +4,18 @@ Every recorded run sits where ``rerun_all.sh`` writes it (``<setting>/seed<N>/``
 ``timing/<what>/round<N>/``), came from a committed tree, and has a command that reruns it.
 """
 
-import importlib.util
 import json
 import re
-from pathlib import Path
 
-BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+from tests.benchmarks.helpers import BENCHMARKS, load_script
+
 ROOT = BENCHMARKS / "strategies"
 AVALANCHE = BENCHMARKS / "strategies_avalanche"
 RERUN = ROOT / "rerun_all.sh"
 
 
 def load_benchmark():
-    spec = importlib.util.spec_from_file_location("strategy_benchmark", ROOT / "run.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script("strategies")
 
 
 def recorded_runs():
