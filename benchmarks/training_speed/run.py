@@ -36,6 +36,7 @@ EPIC = Path(os.environ.get(
     "SKPROSPECTIVE_SHARED_DATASETS", HERE.parents[2] / "shared" / "datasets"
 )) / "epic-oa08-treadmill-speeds"
 EPOCHS, BATCH, WINDOW, REPEATS = 10, 100, 32, 3
+EVERY_POSITION = "plain torch loop, TCN at every window position (before the crop)"
 
 
 def load(epic=EPIC):
@@ -62,15 +63,22 @@ def tensors(X, y):
     return w[:n_train], t[:n_train], w[n_train:], t[n_train:]
 
 
-def new_module(n_features):
+class EveryPositionTCN(TCNBackbone):
+    """The TCN as it was before the receptive-field crop: every window position computed."""
+
+    def forward(self, x):
+        return self.blocks(x.transpose(1, 2))[:, :, -1]
+
+
+def new_module(n_features, backbone=TCNBackbone):
     torch.manual_seed(0)
-    net = MultiTaskNet(TCNBackbone(n_features, WINDOW), n_outputs=1)
+    net = MultiTaskNet(backbone(n_features, WINDOW), n_outputs=1)
     net.add_task()
     return net
 
 
-def plain_loop(n_features, wt, yt, wv, yv):
-    net = new_module(n_features)
+def plain_loop(n_features, wt, yt, wv, yv, backbone=TCNBackbone):
+    net = new_module(n_features, backbone)
     opt = torch.optim.Adam(net.parameters(), lr=1e-3)
     task_t = torch.zeros(len(wt), dtype=torch.long)
     task_v = torch.zeros(len(wv), dtype=torch.long)
@@ -138,9 +146,10 @@ def main(argv=None):
     n_features = X.shape[1]
     ours(X[:300], y[:300])  # warm up imports and torch's first-optimizer cost for everyone
     rows = {"plain torch loop": [], "TaskIncrementalRegressor.partial_fit": [],
-            "skorch default DataLoader": []}
+            "skorch default DataLoader": [], EVERY_POSITION: []}
     for _ in range(REPEATS):  # interleaved, so load drifts hit every variant alike
         rows["plain torch loop"].append(plain_loop(n_features, wt, yt, wv, yv))
+        rows[EVERY_POSITION].append(plain_loop(n_features, wt, yt, wv, yv, EveryPositionTCN))
         seconds, est = ours(X, y)
         rows["TaskIncrementalRegressor.partial_fit"].append(seconds)
         rows["skorch default DataLoader"].append(skorch_default_loader(n_features, wt, yt, wv, yv))
@@ -169,7 +178,10 @@ def main(argv=None):
         f"{pred[0]:.0f} | {pred[1]:.0f} |",
         "",
         "`partial_fit` includes input validation, standardisation, windowing, building the "
-        "skorch net and early-stopping bookkeeping (best weights copied on every improvement).",
+        "skorch net and early-stopping bookkeeping (best weights copied on every improvement). "
+        "The last row is the same plain loop with the TCN computing every position of the "
+        "window, as it did before it computed only the positions its receptive field reaches "
+        "(the same features and gradients, `tests/nn/test_tcn.py`).",
     ]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "results.md").write_text("\n".join(lines) + "\n")

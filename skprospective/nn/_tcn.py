@@ -14,6 +14,10 @@ class CausalConv1d(nn.Conv1d):
     def forward(self, x):
         return super().forward(nn.functional.pad(x, (self.left_pad, 0)))
 
+    def valid(self, x):
+        """The convolution without padding: ``left_pad`` fewer outputs, each the same."""
+        return super().forward(x)
+
 
 class TemporalBlock(nn.Module):
     """Two causal convolutions with ReLU and a residual connection."""
@@ -33,19 +37,35 @@ class TemporalBlock(nn.Module):
         out = self.dropout(torch.relu(self.conv2(out)))
         return torch.relu(out + self.skip(x))
 
+    def valid(self, x):
+        """The block on the positions whose inputs all lie inside ``x`` (no padding).
+
+        Returns ``conv1.left_pad + conv2.left_pad`` fewer positions than ``forward``; the
+        ones it returns equal ``forward``'s last ones wherever ``forward`` used no padding.
+        """
+        out = self.dropout(torch.relu(self.conv1.valid(x)))
+        out = self.dropout(torch.relu(self.conv2.valid(out)))
+        return torch.relu(out + self.skip(x)[..., self.conv1.left_pad + self.conv2.left_pad:])
+
 
 class TCNBackbone(nn.Module):
     """Shared backbone f_s: a causal window ``(batch, window, n_features)`` -> features.
 
     The feature vector is the last time step of the top block, whose receptive
-    field is ``1 + 2 * (kernel_size - 1) * (2 ** n_blocks - 1)`` samples.
+    field is ``1 + 2 * (kernel_size - 1) * (2 ** n_blocks - 1)`` samples
+    (``receptive_field``). When the window is at least that long, only the positions that
+    reach the last one are computed (the oldest rows of a longer window cannot change the
+    features, and no padding reaches them): the same features and gradients as computing
+    every position (with ``dropout``, other random masks), about 1.3x faster to train at the default window
+    (``benchmarks/training_speed/``).
 
     Parameters
     ----------
     n_features : int
         Sensor channels per time step.
     window : int
-        Length of the causal window (kept for the common backbone signature).
+        Length of the causal windows it will see; at least ``receptive_field`` computes
+        only the positions that reach the present row (``crop``).
     channels : int, default=32
         Channels of every block; also the size of the output feature vector.
     n_blocks : int, default=3
@@ -72,6 +92,10 @@ class TCNBackbone(nn.Module):
             )
         self.blocks = nn.Sequential(*blocks)
         self.out_features = channels
+        self.receptive_field = 1 + 2 * (kernel_size - 1) * (2**n_blocks - 1)
+        # Decided from the declared window, not the input's shape, so tracing for ONNX
+        # records one path without a data-dependent branch.
+        self.crop = window >= self.receptive_field
 
     def forward(self, x):
         """Features of each window: the top block's output at the present row.
@@ -87,4 +111,10 @@ class TCNBackbone(nn.Module):
             One feature vector per window.
         """
         # (batch, window, features) -> (batch, features, window) for Conv1d
-        return self.blocks(x.transpose(1, 2))[:, :, -1]
+        h = x.transpose(1, 2)
+        if not self.crop:  # the padding reaches the present row
+            return self.blocks(h)[:, :, -1]
+        h = h[..., -self.receptive_field:]
+        for block in self.blocks:
+            h = block.valid(h)
+        return h[:, :, -1]

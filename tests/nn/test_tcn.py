@@ -1,8 +1,10 @@
 """TCNBackbone: its feature depends on exactly its receptive field."""
 
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from skprospective.nn import make_backbone
+from skprospective.nn import TCNBackbone, make_backbone
 from tests.nn.helpers import changed_positions, tcn_receptive_field
 
 
@@ -14,3 +16,46 @@ def test_tcn_feature_depends_exactly_on_its_receptive_field():
     field = tcn_receptive_field()
     assert field == 29
     assert changed_positions(net, 32, 12) == list(range(32 - field, 32))
+
+
+def _every_position(net, x):
+    """The features computed at every window position (the path before the crop)."""
+    return net.blocks(x.transpose(1, 2))[:, :, -1]
+
+
+@settings(max_examples=25, deadline=None)
+@given(n_blocks=st.integers(1, 3), kernel_size=st.integers(2, 4),
+       extra=st.integers(0, 8), n_features=st.integers(1, 5), seed=st.integers(0, 1000))
+def test_cropped_forward_gives_the_features_and_gradients_of_every_position(
+        n_blocks, kernel_size, extra, n_features, seed):
+    # Training computes only the receptive field's positions; it must be the same model.
+    torch.manual_seed(seed)
+    window = tcn_receptive_field(n_blocks, kernel_size) + extra
+    net = TCNBackbone(n_features, window, channels=4, n_blocks=n_blocks,
+                      kernel_size=kernel_size)
+    assert net.receptive_field == tcn_receptive_field(n_blocks, kernel_size) and net.crop
+    x = torch.randn(5, window, n_features)
+    cropped, full = net(x), _every_position(net, x)
+    torch.testing.assert_close(cropped, full, rtol=1e-6, atol=1e-6)
+    grads = []
+    for features in (cropped, full):
+        net.zero_grad()
+        features.pow(2).sum().backward(retain_graph=True)
+        grads.append([p.grad.clone() for p in net.parameters()])
+    for a, b in zip(*grads):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+
+
+def test_window_shorter_than_the_receptive_field_keeps_the_padding():
+    # Below the receptive field the zero padding reaches the present row: no crop.
+    torch.manual_seed(0)
+    net = TCNBackbone(3, 16)
+    assert net.receptive_field == 29 and not net.crop
+    x = torch.randn(4, 16, 3)
+    assert torch.equal(net(x), _every_position(net, x))
+    # A window of exactly the receptive field is cropped to nothing: the long one's feature.
+    long = torch.randn(4, 40, 3)
+    cropping = TCNBackbone(3, 29)
+    cropping.load_state_dict(net.state_dict())
+    torch.testing.assert_close(cropping(long[:, -29:]), _every_position(net, long),
+                               rtol=1e-6, atol=1e-6)
