@@ -115,8 +115,10 @@ def skorch_default_loader(n_features, wt, yt, wv, yv):
 
 
 def ours(X, y):
+    # min_steps=0: exactly EPOCHS epochs, the plain loop's number of steps.
     est = TaskIncrementalRegressor(strategy=FineTuning(), window=WINDOW, max_epochs=EPOCHS,
-                                   patience=EPOCHS + 1, batch_size=BATCH, random_state=0)
+                                   patience=EPOCHS + 1, batch_size=BATCH, min_steps=0,
+                                   random_state=0)
     start = time.perf_counter()
     est.partial_fit(X, y)
     return time.perf_counter() - start, est
