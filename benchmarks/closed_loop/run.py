@@ -244,9 +244,12 @@ def ordered(runs):
 
 
 def figure_key(runs):
-    """The run the figure shows: the first default-budget run, else the first run."""
+    """The run the figure shows: the first default-budget run with onboard sensing (where
+    the couplings matter), else the first default-budget run, else the first run."""
     order = ordered(runs)
-    return next((k for k in order if budget_of(k) == "default"), order[0])
+    default = [k for k in order if budget_of(k) == "default"]
+    return next((k for k in default if "onboard" in runs[k]["meta"]["sensing"]),
+                default[0] if default else order[0])
 
 
 def render(runs):

@@ -56,8 +56,8 @@ class TCNBackbone(nn.Module):
     (``receptive_field``). When the window is at least that long, only the positions that
     reach the last one are computed (the oldest rows of a longer window cannot change the
     features, and no padding reaches them): the same features and gradients as computing
-    every position (with ``dropout``, other random masks), and a training step 1.36x
-    faster at the default window (``benchmarks/training_speed/``).
+    every position (with ``dropout``, other random masks), in a faster training step
+    (``benchmarks/training_speed/`` measures it).
 
     Parameters
     ----------

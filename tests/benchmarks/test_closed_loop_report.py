@@ -41,10 +41,17 @@ def test_run_keys_and_their_order(benchmark):
     onboard = benchmark.run_key("default", benchmark.COUPLINGS, ("onboard",))
     assert default == "reduced"
     assert len({default, learned, onboard}) == 3
-    runs = dict.fromkeys([onboard, learned, default])
-    assert benchmark.ordered(runs) == [default, learned, onboard]
+    full = benchmark.run_key("default", benchmark.COUPLINGS, ("full",))
+    sensing = {default: benchmark.SENSING, learned: benchmark.SENSING,
+               onboard: ("onboard",), full: ("full",)}
+    runs = {key: {"meta": {"sensing": list(sensing[key])}}
+            for key in (onboard, learned, default, full)}
+    assert benchmark.ordered(runs) == [default, learned, full, onboard]
+    # The figure shows the default budget with onboard sensing, where the couplings matter.
     assert benchmark.figure_key(runs) == onboard
-    assert benchmark.figure_key(dict.fromkeys([learned, default])) == default
+    runs.pop(onboard)
+    assert benchmark.figure_key(runs) == full
+    assert benchmark.figure_key({k: runs[k] for k in (learned, default)}) == default
 
 
 def test_a_replication_on_other_seeds_gets_its_own_key(benchmark):
