@@ -311,9 +311,9 @@ def targets(table, records, variant="new", baseline="new0"):
 def _seed_text(run):
     """``5 seeds`` for a run of seeds 0..4, else the seeds it ran (``seeds 2-3``)."""
     first, n = run.get("first_seed", 0), run["seeds"]
-    if first == 0:
-        return f"{n} seeds"
-    return f"seed {first}" if n == 1 else f"seeds {first}-{first + n - 1}"
+    if n == 1:
+        return f"seed {first}"
+    return f"{n} seeds" if first == 0 else f"seeds {first}-{first + n - 1}"
 
 
 def render(results):

@@ -56,5 +56,6 @@ def test_targets_mark_a_missed_target(benchmark):
 def test_a_run_split_by_seed_says_which_seeds_it_ran(benchmark):
     # --first-seed runs are named by their seeds, so the header says what each run holds.
     assert benchmark._seed_text({"seeds": 5}) == "5 seeds"
+    assert benchmark._seed_text({"seeds": 1, "first_seed": 0}) == "seed 0"
     assert benchmark._seed_text({"seeds": 1, "first_seed": 3}) == "seed 3"
     assert benchmark._seed_text({"seeds": 2, "first_seed": 3}) == "seeds 3-4"
