@@ -66,8 +66,7 @@ def tensors(X, y):
 class EveryPositionTCN(TCNBackbone):
     """The TCN as it was before the receptive-field crop: every window position computed."""
 
-    def forward(self, x):
-        return self.blocks(x.transpose(1, 2))[:, :, -1]
+    forward = TCNBackbone._every_position
 
 
 def new_module(n_features, backbone=TCNBackbone):

@@ -111,10 +111,14 @@ class TCNBackbone(nn.Module):
             One feature vector per window.
         """
         # (batch, window, features) -> (batch, features, window) for Conv1d
-        h = x.transpose(1, 2)
         if not self.crop:  # the padding reaches the present row
-            return self.blocks(h)[:, :, -1]
-        h = h[..., -self.receptive_field:]
+            return self._every_position(x)
+        h = x.transpose(1, 2)[..., -self.receptive_field:]
         for block in self.blocks:
             h = block.valid(h)
         return h[:, :, -1]
+
+    def _every_position(self, x):
+        """The features with every window position computed (padded): the path of windows
+        shorter than the receptive field, and the reference the crop must equal."""
+        return self.blocks(x.transpose(1, 2))[:, :, -1]

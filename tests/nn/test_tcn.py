@@ -18,11 +18,6 @@ def test_tcn_feature_depends_exactly_on_its_receptive_field():
     assert changed_positions(net, 32, 12) == list(range(32 - field, 32))
 
 
-def _every_position(net, x):
-    """The features computed at every window position (the path before the crop)."""
-    return net.blocks(x.transpose(1, 2))[:, :, -1]
-
-
 @settings(max_examples=25, deadline=None)
 @given(n_blocks=st.integers(1, 3), kernel_size=st.integers(2, 4),
        extra=st.integers(0, 8), n_features=st.integers(1, 5), seed=st.integers(0, 1000))
@@ -35,7 +30,7 @@ def test_cropped_forward_gives_the_features_and_gradients_of_every_position(
                       kernel_size=kernel_size)
     assert net.receptive_field == tcn_receptive_field(n_blocks, kernel_size) and net.crop
     x = torch.randn(5, window, n_features)
-    cropped, full = net(x), _every_position(net, x)
+    cropped, full = net(x), net._every_position(x)
     torch.testing.assert_close(cropped, full, rtol=1e-6, atol=1e-6)
     grads = []
     for features in (cropped, full):
@@ -52,10 +47,10 @@ def test_window_shorter_than_the_receptive_field_keeps_the_padding():
     net = TCNBackbone(3, 16)
     assert net.receptive_field == 29 and not net.crop
     x = torch.randn(4, 16, 3)
-    assert torch.equal(net(x), _every_position(net, x))
+    assert torch.equal(net(x), net._every_position(x))
     # A window of exactly the receptive field is cropped to nothing: the long one's feature.
     long = torch.randn(4, 40, 3)
     cropping = TCNBackbone(3, 29)
     cropping.load_state_dict(net.state_dict())
-    torch.testing.assert_close(cropping(long[:, -29:]), _every_position(net, long),
+    torch.testing.assert_close(cropping(long[:, -29:]), net._every_position(long),
                                rtol=1e-6, atol=1e-6)
