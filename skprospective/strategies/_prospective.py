@@ -29,8 +29,8 @@ class Prospective(Strategy):
 
     What it is for: robustness to the model's own errors when its predictions drive
     its next inputs (closed loop; ``docs/closed_loop.md`` says when it is worth its
-    cost). Open loop, on recorded data, it ties replay within seed noise
-    (``benchmarks/accuracy/results.md``).
+    cost). Open loop, on recorded data, it is level with replay, never better
+    (``benchmarks/accuracy/results.md``): use replay there.
 
     Extensions beyond the paper (their defaults are the paper's method):
 
