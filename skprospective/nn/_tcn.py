@@ -110,9 +110,9 @@ class TCNBackbone(nn.Module):
         features : Tensor of shape (batch, out_features)
             One feature vector per window.
         """
-        # (batch, window, features) -> (batch, features, window) for Conv1d
         if not self.crop:  # the padding reaches the present row
             return self._every_position(x)
+        # (batch, window, features) -> (batch, features, window) for Conv1d
         h = x.transpose(1, 2)[..., -self.receptive_field:]
         for block in self.blocks:
             h = block.valid(h)
