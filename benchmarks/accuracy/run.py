@@ -88,6 +88,9 @@ VARIANTS = {
     # clip has 60 samples, fewer than 64 / 0.8 (the estimator says so and fails the cell).
     "new0+window16": ({"min_steps": 0, "window": 16}, {}),
     "new0+window64": ({"min_steps": 0, "window": 64}, {}),
+    # Dropout (0 by default, for speed: benchmarks/backbones/results.md): does it steady
+    # the short tasks?
+    "new0+dropout0.1": ({"min_steps": 0, "backbone_params": {"dropout": 0.1}}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
