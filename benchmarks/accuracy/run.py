@@ -31,12 +31,14 @@ from pathlib import Path
 import joblib
 import numpy as np
 import pandas as pd
+import torch
 from scipy.stats import wilcoxon
 from sklearn.base import clone
 from sklearn.ensemble import RandomForestRegressor
 from sklearn.linear_model import Ridge
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
+from sklearn.utils import check_random_state
 from tqdm.auto import tqdm
 
 from skprospective import TaskIncrementalRegressor
@@ -44,6 +46,7 @@ from skprospective._provenance import code_revision
 from skprospective.estimators import PerTaskRegressor
 from skprospective.evaluation import BENCHMARKS, benchmark_streams, run_grid
 from skprospective.metrics import nrmse, r2, rmse
+from skprospective.rehearsal import TaskBalancedReservoir
 from skprospective.strategies import STRATEGIES
 
 HERE = Path(__file__).resolve().parent
@@ -91,6 +94,14 @@ VARIANTS = {
     # Dropout (0 by default, for speed: benchmarks/backbones/results.md): does it steady
     # the short tasks?
     "new0+dropout0.1": ({"min_steps": 0, "backbone_params": {"dropout": 0.1}}, {}),
+    # Learning-rate schedule within each task's run (the default is a constant rate).
+    "new0+cosine": ({"min_steps": 0, "lr_schedule": "cosine"}, {}),
+    "new0+plateau": ({"min_steps": 0, "lr_schedule": "plateau"}, {}),
+    # Initialisation apart from batch order (SplitSeedRegressor): both from random_state
+    # by separate streams, or one of them held at seed 0 while random_state moves the other.
+    "new0+seeds_split": ({"min_steps": 0}, {}),
+    "new0+init_fixed": ({"min_steps": 0}, {}),
+    "new0+order_fixed": ({"min_steps": 0}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
@@ -107,13 +118,66 @@ VARIANTS = {
 OVERRIDES = {}
 
 
+class SplitSeedRegressor(TaskIncrementalRegressor):
+    """``TaskIncrementalRegressor`` whose weight initialisation and training randomness
+    come from separate seeds, so that one can be held while ``random_state`` moves the
+    other (the estimator itself draws both from one stream).
+
+    *Initialisation* is the backbone's and every task head's (and PNN column's) initial
+    weights; *order* is everything else: batch order, reservoir sampling and the
+    strategies' generators. ``fixed`` (a class attribute, so that ``clone`` keeps it):
+    ``"init"`` or ``"order"`` draws that part from seed 0 whatever ``random_state`` is;
+    None draws both from ``random_state``.
+    """
+
+    fixed = None
+
+    def _base_seed(self, part, offset):
+        state = 0 if self.fixed == part else self.random_state
+        return int(check_random_state(state).randint(np.iinfo(np.int32).max) + offset)
+
+    def _seed(self):  # order: one seed per training run, as in the estimator
+        return self._base_seed("order", 7919 * len(getattr(self, "history_", [])))
+
+    def _init_seed(self, n_tasks):
+        return self._base_seed("init", 15485863 + 7919 * n_tasks)
+
+    def _initialize(self, X_train, y_train, seed, scaling=None):
+        with torch.random.fork_rng(devices=[]):  # the order stream is left as it was
+            super()._initialize(X_train, y_train, self._init_seed(0), scaling)
+        if self.buffer_ is not None:  # reservoir sampling is order, not initialisation
+            self.buffer_ = TaskBalancedReservoir(self.rehearsal_size,
+                                                 np.random.default_rng(seed))
+
+    def _task_index(self, label):
+        if label in self.tasks_:
+            return super()._task_index(label)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(self._init_seed(len(self.tasks_) + 1))
+            return super()._task_index(label)
+
+
+class InitFixedRegressor(SplitSeedRegressor):
+    fixed = "init"
+
+
+class OrderFixedRegressor(SplitSeedRegressor):
+    fixed = "order"
+
+
+#: Variants fitted by another class than TaskIncrementalRegressor.
+VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
+                   "new0+init_fixed": InitFixedRegressor,
+                   "new0+order_fixed": OrderFixedRegressor}
+
+
 def continual_model(name, variant):
     params, strategy_params = VARIANTS[variant]
     strategy = STRATEGIES[name](**strategy_params.get(name, {}))
+    estimator = VARIANT_CLASSES.get(variant, TaskIncrementalRegressor)
     # Scored with the true task: no mode recogniser (its own random stream, so the
     # regression is the same with or without it; it only costs training time).
-    return TaskIncrementalRegressor(strategy=strategy,
-                                    **{"recognizer": None, **params, **OVERRIDES})
+    return estimator(strategy=strategy, **{"recognizer": None, **params, **OVERRIDES})
 
 
 def window_of(variant):

@@ -32,7 +32,7 @@ from ..metrics import r2
 from ..nn import BACKBONES, InferenceModule, MultiTaskNet, make_backbone
 from ..preprocessing import causal_window_indices
 from ..rehearsal import TaskBalancedReservoir
-from ._engine import OPTIMIZERS, train_module
+from ._engine import LR_SCHEDULES, OPTIMIZERS, train_module
 from ._recognizer import RESERVED_TASKS, fit_recognizer, recognizer_kind, recognizer_proba
 from ._task_data import prepare_task, split_tasks
 from ._validation import check_sequence, task_array
@@ -114,6 +114,15 @@ BASE_PARAMETERS = """\
         too few to learn it (the measurements behind the default are in
         ``benchmarks/accuracy/results.md``). 0 (the paper's setting, and the default
         before 0.1) leaves the budget to ``max_epochs``.
+    lr_schedule : {"constant", "cosine", "plateau"}, default="constant"
+        How the learning rate moves within each training run (each task, and each
+        round of :meth:`fit`, starts again at ``lr``). ``"constant"`` is the paper's
+        setting. ``"cosine"`` anneals it to 0 over the run's epoch budget
+        (``max_epochs``, or more under ``min_steps``); ``"plateau"`` halves it after
+        ``patience // 2`` epochs without a better validation loss. The rate of every
+        epoch is in ``history_`` as ``event_lr``. ``benchmarks/accuracy/results.md``
+        (variants ``new0+cosine`` and ``new0+plateau``) measures them against the
+        constant rate.
     callbacks : list of skorch callbacks, default=None
         Passed to every skorch training run (one per task and round).
     random_state : int, RandomState instance or None, default=None
@@ -243,6 +252,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "weight_decay": [Interval(Real, 0, None, closed="left")],
         "patience": [Interval(Integral, 1, None, closed="left")],
         "min_steps": [Interval(Integral, 0, None, closed="left"), StrOptions({"auto"})],
+        "lr_schedule": [StrOptions(set(LR_SCHEDULES))],
         "recognizer": [StrOptions({"features", "summary", "windows"}), None],
         "recognizer_epochs": [Interval(Integral, 1, None, closed="left")],
         "callbacks": [list, None],
@@ -272,6 +282,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         weight_decay=0.0,
         patience=10,
         min_steps="auto",
+        lr_schedule="constant",
         callbacks=None,
         random_state=None,
         recognizer="summary",
@@ -296,6 +307,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         self.weight_decay = weight_decay
         self.patience = patience
         self.min_steps = min_steps
+        self.lr_schedule = lr_schedule
         self.callbacks = callbacks
         self.random_state = random_state
         self.recognizer = recognizer
@@ -710,6 +722,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
             max_epochs=self.max_epochs,
             patience=self.patience,
             min_steps=self._min_steps(),
+            lr_schedule=self.lr_schedule,
             strategy=self.strategy_,
             callbacks=self.callbacks,
             verbose=self.verbose,

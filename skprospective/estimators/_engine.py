@@ -9,7 +9,7 @@ import math
 
 import torch
 from skorch import NeuralNet
-from skorch.callbacks import Callback, EarlyStopping, ProgressBar
+from skorch.callbacks import Callback, EarlyStopping, LRScheduler, ProgressBar
 from skorch.dataset import Dataset
 from skorch.helper import predefined_split
 from torch import nn
@@ -106,6 +106,25 @@ class _TrainingNet(NeuralNet):
 
 OPTIMIZERS = {"adam": torch.optim.Adam, "sgd": torch.optim.SGD}
 
+#: Learning-rate schedules of a training run (each run, i.e. each task, starts at ``lr``).
+LR_SCHEDULES = ("constant", "cosine", "plateau")
+
+
+def _lr_scheduler(schedule, epochs, patience, monitor):
+    """The skorch callback of ``schedule`` over a run of ``epochs`` epochs, or None."""
+    if schedule == "constant":
+        return None
+    if schedule == "cosine":
+        # Anneals to 0 over the whole epoch budget; early stopping may end the run sooner.
+        return LRScheduler(policy=torch.optim.lr_scheduler.CosineAnnealingLR,
+                           T_max=max(epochs, 1))
+    if schedule == "plateau":
+        # Halves the rate after half the early-stopping patience without improvement,
+        # so a run gets at least one smaller step before it is stopped.
+        return LRScheduler(policy=torch.optim.lr_scheduler.ReduceLROnPlateau,
+                           monitor=monitor, factor=0.5, patience=max(patience // 2, 1))
+    raise ValueError(f"Unknown lr_schedule {schedule!r}; expected one of {LR_SCHEDULES}.")
+
 
 class _EarlyStopping(EarlyStopping):
     """skorch's early stopping that never stops before ``min_epochs`` epochs have run.
@@ -148,6 +167,7 @@ def train_module(
     max_epochs=10,
     patience=10,
     min_steps=0,
+    lr_schedule="constant",
     strategy=None,
     callbacks=None,
     verbose=0,
@@ -170,6 +190,10 @@ def train_module(
         At least this many optimiser steps: the run lasts at least
         ``ceil(min_steps / batches per epoch)`` epochs (more than ``max_epochs`` for a
         short task) and early stopping does not stop it before.
+    lr_schedule : {"constant", "cosine", "plateau"}, default="constant"
+        ``"cosine"`` anneals the rate from ``lr`` to 0 over the run's epoch budget;
+        ``"plateau"`` halves it after ``patience // 2`` epochs without improvement of the
+        monitored loss. The chosen rate is recorded in the history as ``event_lr``.
     strategy : Strategy, default=None
         Supplies the penalty, gradient and step hooks.
     callbacks : list of skorch callbacks or (name, callback) pairs, default=None
@@ -190,8 +214,13 @@ def train_module(
     monitor = "valid_loss" if valid is not None else "train_loss"
     n_batches = math.ceil(len(y) / batch_size)
     min_epochs = math.ceil(min_steps / max(n_batches, 1))
+    epochs = max(max_epochs, min_epochs)
+    scheduler = _lr_scheduler(lr_schedule, epochs, patience, monitor)
     run_callbacks = [
         ("strategy_hooks", StrategyHooks(strategy, describe)),
+        # Before early stopping, which ends the run from its on_epoch_end: so the last
+        # epoch's rate is recorded too.
+        *([("lr_schedule", scheduler)] if scheduler is not None else []),
         (
             "early_stopping",
             _EarlyStopping(
@@ -210,7 +239,7 @@ def train_module(
         optimizer=OPTIMIZERS[optimizer],
         lr=lr,
         batch_size=batch_size,
-        max_epochs=max(max_epochs, min_epochs),
+        max_epochs=epochs,
         train_split=predefined_split(Dataset(*valid)) if valid is not None else None,
         iterator_train=TensorBatches,
         iterator_train__shuffle=True,

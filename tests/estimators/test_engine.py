@@ -117,3 +117,45 @@ def test_auto_min_steps_trains_a_short_task_for_its_steps():
     est = incremental(max_epochs=1, min_steps="auto", patience=1).partial_fit(X[rows], y[rows])
     n_batches = int(np.ceil(int(round(rows.sum() * 0.8)) / 64))
     assert len(est.history_[0]) == int(np.ceil(67 / n_batches))  # early stopping waited
+
+
+def _rates(history):
+    return [row["event_lr"] for row in history] if "event_lr" in history[0] else None
+
+
+def test_constant_rate_is_the_default_and_records_no_schedule(gait):
+    assert TaskIncrementalRegressor().get_params()["lr_schedule"] == "constant"
+    est = learn(incremental(), gait, n_tasks=1)
+    assert _rates(est.history_[0]) is None
+
+
+def test_cosine_schedule_anneals_each_task_from_lr_towards_zero(gait):
+    est = learn(incremental(max_epochs=8, patience=50, lr=2e-3, lr_schedule="cosine"),
+                gait, n_tasks=2)
+    assert len(est.history_) == 2
+    for history in est.history_:  # every task's run starts again at lr
+        rates = _rates(history)
+        assert rates[0] == pytest.approx(2e-3)
+        assert all(b < a for a, b in zip(rates, rates[1:]))
+        assert rates[-1] < 0.05 * 2e-3
+
+
+def test_plateau_schedule_halves_the_rate_when_the_validation_loss_stalls():
+    X, y, task, sequence = make_gait()
+    rows = task == task[0]
+    noise = np.random.default_rng(0).normal(size=rows.sum())  # nothing to learn: it stalls
+    n_batches = int(np.ceil(int(round(rows.sum() * 0.8)) / 64))
+    est = incremental(max_epochs=2, min_steps=30 * n_batches, patience=4,
+                      lr_schedule="plateau").partial_fit(X[rows], noise)
+    rates = np.array(_rates(est.history_[0]))
+    assert len(rates) >= 30
+    assert rates[0] == pytest.approx(1e-3)
+    assert (np.diff(rates) <= 0).all()
+    assert rates[-1] < rates[0]
+    halvings = np.log2(rates[0] / rates)
+    np.testing.assert_allclose(halvings, np.round(halvings), atol=1e-9)
+
+
+def test_unknown_lr_schedule_is_a_clear_error(gait):
+    with pytest.raises(ValueError, match="lr_schedule"):
+        learn(incremental(lr_schedule="linear"), gait, n_tasks=1)

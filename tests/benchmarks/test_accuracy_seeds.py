@@ -1,0 +1,69 @@
+"""The accuracy benchmark's seed-splitting estimators hold exactly the part they say fixed:
+the initial weights, or the training order (batch order and reservoir sampling)."""
+
+import numpy as np
+import pytest
+import torch
+from sklearn.base import clone
+
+from skprospective import TaskIncrementalRegressor
+from tests.benchmarks.helpers import load_script
+from tests.helpers import learn
+
+#: lr this small leaves the weights at their initial values to ~1e-9, so after fitting
+#: they still show the initialisation, and the rehearsal samples show the order stream.
+FROZEN = dict(window=8, max_epochs=2, min_steps=0, batch_size=64, lr=1e-12,
+              rehearsal_size=40, recognizer=None)
+
+
+@pytest.fixture(scope="module")
+def script():
+    return load_script("accuracy")
+
+
+def _fitted(cls, seed, gait):
+    return learn(cls(strategy="replay", random_state=seed, **FROZEN), gait)
+
+
+def _weights(est):
+    return torch.cat([p.detach().ravel() for p in est.module_.parameters()]).numpy()
+
+
+def _rehearsal(est):
+    return np.concatenate([w.numpy().ravel() for w, _ in est.rehearsal_samples_.values()])
+
+
+def _same(a, b):
+    return a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name, init_same, order_same", [
+    ("SplitSeedRegressor", False, False),
+    ("InitFixedRegressor", True, False),
+    ("OrderFixedRegressor", False, True),
+])
+def test_each_class_holds_only_its_part(script, gait, name, init_same, order_same):
+    cls = getattr(script, name)
+    first, second = _fitted(cls, 0, gait), _fitted(cls, 1, gait)
+    assert len(first.tasks_) == 3
+    assert _same(_weights(first), _weights(second)) == init_same
+    assert _same(_rehearsal(first), _rehearsal(second)) == order_same
+
+
+def test_the_split_is_deterministic_and_survives_clone(script, gait):
+    est = script.InitFixedRegressor(strategy="replay", random_state=3, **FROZEN)
+    copy = clone(est)
+    assert type(copy) is script.InitFixedRegressor and copy.fixed == "init"
+    X = gait[0][:100]
+    a = learn(est, gait).predict(X, task=est.tasks_[0])
+    b = learn(copy, gait).predict(X, task=copy.tasks_[0])
+    np.testing.assert_array_equal(a, b)
+
+
+def test_variants_name_their_class(script):
+    assert isinstance(script.continual_model("replay", "new0+init_fixed"),
+                      script.InitFixedRegressor)
+    assert isinstance(script.continual_model("replay", "new0+order_fixed"),
+                      script.OrderFixedRegressor)
+    plain = script.continual_model("replay", "new0+cosine")
+    assert type(plain) is TaskIncrementalRegressor and plain.lr_schedule == "cosine"
