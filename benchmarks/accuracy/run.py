@@ -101,6 +101,8 @@ VARIANTS = {
     # by separate streams, or one of them held at seed 0 while random_state moves the other.
     "new0+seeds_split": ({"min_steps": 0}, {}),
     "new0+init_fixed": ({"min_steps": 0}, {}),
+    "new0+backbone_fixed": ({"min_steps": 0}, {}),
+    "new0+heads_fixed": ({"min_steps": 0}, {}),
     "new0+order_fixed": ({"min_steps": 0}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
@@ -123,24 +125,25 @@ class SplitSeedRegressor(TaskIncrementalRegressor):
     come from separate seeds, so that one can be held while ``random_state`` moves the
     other (the estimator itself draws both from one stream).
 
-    *Initialisation* is the backbone's and every task head's (and PNN column's) initial
-    weights; *order* is everything else: batch order, reservoir sampling and the
-    strategies' generators. ``fixed`` (a class attribute, so that ``clone`` keeps it):
-    ``"init"`` or ``"order"`` draws that part from seed 0 whatever ``random_state`` is;
-    None draws both from ``random_state``.
+    *Initialisation* is the backbone's initial weights (``"backbone"``) and every task
+    head's (and PNN column's, ``"heads"``); *order* is everything else: batch order,
+    reservoir sampling and the strategies' generators. ``fixed`` (a class attribute, so
+    that ``clone`` keeps it) names the parts drawn from seed 0 whatever ``random_state``
+    is (``"init"`` is backbone and heads); the others come from ``random_state``.
     """
 
-    fixed = None
+    fixed = ()
 
     def _base_seed(self, part, offset):
-        state = 0 if self.fixed == part else self.random_state
+        state = 0 if part in self.fixed else self.random_state
         return int(check_random_state(state).randint(np.iinfo(np.int32).max) + offset)
 
     def _seed(self):  # order: one seed per training run, as in the estimator
         return self._base_seed("order", 7919 * len(getattr(self, "history_", [])))
 
     def _init_seed(self, n_tasks):
-        return self._base_seed("init", 15485863 + 7919 * n_tasks)
+        return self._base_seed("backbone" if n_tasks == 0 else "heads",
+                               15485863 + 7919 * n_tasks)
 
     def _initialize(self, X_train, y_train, seed, scaling=None):
         with torch.random.fork_rng(devices=[]):  # the order stream is left as it was
@@ -158,16 +161,26 @@ class SplitSeedRegressor(TaskIncrementalRegressor):
 
 
 class InitFixedRegressor(SplitSeedRegressor):
-    fixed = "init"
+    fixed = ("backbone", "heads")
+
+
+class BackboneFixedRegressor(SplitSeedRegressor):
+    fixed = ("backbone",)
+
+
+class HeadsFixedRegressor(SplitSeedRegressor):
+    fixed = ("heads",)
 
 
 class OrderFixedRegressor(SplitSeedRegressor):
-    fixed = "order"
+    fixed = ("order",)
 
 
 #: Variants fitted by another class than TaskIncrementalRegressor.
 VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new0+init_fixed": InitFixedRegressor,
+                   "new0+backbone_fixed": BackboneFixedRegressor,
+                   "new0+heads_fixed": HeadsFixedRegressor,
                    "new0+order_fixed": OrderFixedRegressor}
 
 

@@ -25,8 +25,9 @@ def _fitted(cls, seed, gait):
     return learn(cls(strategy="replay", random_state=seed, **FROZEN), gait)
 
 
-def _weights(est):
-    return torch.cat([p.detach().ravel() for p in est.module_.parameters()]).numpy()
+def _weights(est, part=""):
+    return torch.cat([p.detach().ravel() for name, p in est.module_.named_parameters()
+                      if name.startswith(part)]).numpy()
 
 
 def _rehearsal(est):
@@ -37,23 +38,27 @@ def _same(a, b):
     return a.shape == b.shape and np.allclose(a, b, rtol=0, atol=1e-6)
 
 
-@pytest.mark.parametrize("name, init_same, order_same", [
-    ("SplitSeedRegressor", False, False),
-    ("InitFixedRegressor", True, False),
-    ("OrderFixedRegressor", False, True),
+@pytest.mark.parametrize("name, backbone_same, heads_same, order_same", [
+    ("SplitSeedRegressor", False, False, False),
+    ("InitFixedRegressor", True, True, False),
+    ("BackboneFixedRegressor", True, False, False),
+    ("HeadsFixedRegressor", False, True, False),
+    ("OrderFixedRegressor", False, False, True),
 ])
-def test_each_class_holds_only_its_part(script, gait, name, init_same, order_same):
+def test_each_class_holds_only_its_part(script, gait, name, backbone_same, heads_same,
+                                        order_same):
     cls = getattr(script, name)
     first, second = _fitted(cls, 0, gait), _fitted(cls, 1, gait)
     assert len(first.tasks_) == 3
-    assert _same(_weights(first), _weights(second)) == init_same
+    assert _same(_weights(first, "backbone"), _weights(second, "backbone")) == backbone_same
+    assert _same(_weights(first, "heads"), _weights(second, "heads")) == heads_same
     assert _same(_rehearsal(first), _rehearsal(second)) == order_same
 
 
 def test_the_split_is_deterministic_and_survives_clone(script, gait):
     est = script.InitFixedRegressor(strategy="replay", random_state=3, **FROZEN)
     copy = clone(est)
-    assert type(copy) is script.InitFixedRegressor and copy.fixed == "init"
+    assert type(copy) is script.InitFixedRegressor and set(copy.fixed) == {"backbone", "heads"}
     X = gait[0][:100]
     a = learn(est, gait).predict(X, task=est.tasks_[0])
     b = learn(copy, gait).predict(X, task=copy.tasks_[0])
