@@ -104,6 +104,7 @@ VARIANTS = {
     "new0+backbone_fixed": ({"min_steps": 0}, {}),
     "new0+heads_fixed": ({"min_steps": 0}, {}),
     "new0+order_fixed": ({"min_steps": 0}, {}),
+    "new+init_fixed": ({}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
@@ -181,7 +182,8 @@ VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new0+init_fixed": InitFixedRegressor,
                    "new0+backbone_fixed": BackboneFixedRegressor,
                    "new0+heads_fixed": HeadsFixedRegressor,
-                   "new0+order_fixed": OrderFixedRegressor}
+                   "new0+order_fixed": OrderFixedRegressor,
+                   "new+init_fixed": InitFixedRegressor}
 
 
 def continual_model(name, variant):
