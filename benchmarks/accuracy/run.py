@@ -105,6 +105,9 @@ VARIANTS = {
     "new0+heads_fixed": ({"min_steps": 0}, {}),
     "new0+order_fixed": ({"min_steps": 0}, {}),
     "new+init_fixed": ({}, {}),
+    # A new task's head starts as a copy of the last one instead of at random.
+    "new0+head_previous": ({"min_steps": 0, "head_init": "previous"}, {}),
+    "new+head_previous": ({"head_init": "previous"}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),

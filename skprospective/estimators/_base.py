@@ -55,6 +55,13 @@ BASE_PARAMETERS = """\
         One head per task, or a single head shared by all tasks (ablation).
     head_hidden : int, default=32
         Hidden width of each two-layer head.
+    head_init : {"random", "previous"}, default="random"
+        How a new task's head starts. ``"random"``: a fresh initialisation (the
+        paper's). ``"previous"``: a copy of the head of the task learned last, which
+        already reads the shared features (every task predicts the same joints). With
+        :meth:`fit` in ``fit_mode="joint"`` every head then starts as the first one.
+        ``benchmarks/accuracy/results.md`` (variant ``new0+head_previous``) measures it
+        against the random start.
     window : int, default=32
         Length of the causal window of sensor samples. It is counted in samples, so
         its span is ``window / sampling rate``: 32 samples are 0.32 s at 100 Hz and
@@ -126,7 +133,10 @@ BASE_PARAMETERS = """\
     callbacks : list of skorch callbacks, default=None
         Passed to every skorch training run (one per task and round).
     random_state : int, RandomState instance or None, default=None
-        Seeds weight initialisation, batch order and reservoir sampling.
+        Seeds weight initialisation, batch order and reservoir sampling. On tasks of a
+        few hundred samples the initialisation makes most of the spread over seeds;
+        the batch order little (``benchmarks/accuracy/results.md``, the ``_fixed``
+        variants).
     recognizer : {"summary", "features", "windows"} or None, default="summary"
         The mode recogniser learned with the tasks, so that ``predict(X, task="auto")``
         can route each window to the head of its recognised task (task-free inference).
@@ -239,6 +249,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "backbone_params": [dict, None],
         "head": [StrOptions({"task", "shared"})],
         "head_hidden": [Interval(Integral, 1, None, closed="left")],
+        "head_init": [StrOptions({"random", "previous"})],
         "window": [Interval(Integral, 1, None, closed="left")],
         "rehearsal_size": [Interval(Integral, 0, None, closed="left")],
         "validation_fraction": [Interval(Real, 0, 1, closed="neither")],
@@ -269,6 +280,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         backbone_params=None,
         head="task",
         head_hidden=32,
+        head_init="random",
         window=32,
         rehearsal_size=3000,
         validation_fraction=0.2,
@@ -294,6 +306,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         self.backbone_params = backbone_params
         self.head = head
         self.head_hidden = head_hidden
+        self.head_init = head_init
         self.window = window
         self.rehearsal_size = rehearsal_size
         self.validation_fraction = validation_fraction
@@ -704,7 +717,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
     def _task_index(self, label):
         if label not in self.tasks_:
             self.tasks_.append(label)
-            self.module_.add_task()
+            self.module_.add_task(copy_last=self.head_init == "previous")
             self.strategy_.add_task(self.module_, len(self.tasks_) - 1)
         return self.tasks_.index(label)
 

@@ -81,10 +81,21 @@ class MultiTaskNet(nn.Module):
     def _new_head(self):
         return FeedForwardHead(self.backbone.out_features, self.head_hidden, self.n_outputs)
 
-    def add_task(self):
-        """Register one more task; creates its head unless the head is shared."""
+    def add_task(self, copy_last=False):
+        """Register one more task; creates its head unless the head is shared.
+
+        Parameters
+        ----------
+        copy_last : bool, default=False
+            Start the new head as a copy of the last head (when there is one) instead
+            of a random initialisation.
+        """
         if not self.shared_head or len(self.heads) == 0:
-            self.heads.append(self._new_head())
+            # Drawn either way, so a copy leaves the random stream (batch order) as it was.
+            head = self._new_head()
+            if copy_last and len(self.heads):
+                head.load_state_dict(self.heads[-1].state_dict())
+            self.heads.append(head)
         self.n_tasks += 1
 
     @property

@@ -159,3 +159,20 @@ def test_plateau_schedule_halves_the_rate_when_the_validation_loss_stalls():
 def test_unknown_lr_schedule_is_a_clear_error(gait):
     with pytest.raises(ValueError, match="lr_schedule"):
         learn(incremental(lr_schedule="linear"), gait, n_tasks=1)
+
+
+def test_previous_head_init_starts_a_new_task_from_the_last_trained_head(gait):
+    labels = list(task_parts(gait))
+    X = gait[0][:50]
+    est = learn(incremental(head_init="previous"), gait, n_tasks=1)
+    random = learn(incremental(), gait, n_tasks=1)
+    # The first task is learned alike either way (the same random stream).
+    np.testing.assert_array_equal(est.predict(X, task=labels[0]),
+                                  random.predict(X, task=labels[0]))
+    first_head = [p.detach().clone() for p in est.module_.heads[0].parameters()]
+    for model in (est, random):  # lr this small leaves the second head where it started
+        learn(model.set_params(lr=1e-12), gait, n_tasks=2, start=1)
+    for a, b in zip(first_head, est.module_.heads[1].parameters()):
+        torch.testing.assert_close(b.detach(), a, rtol=0, atol=1e-6)
+    assert not torch.allclose(random.module_.heads[1].net[0].weight,
+                              random.module_.heads[0].net[0].weight)
