@@ -108,6 +108,7 @@ VARIANTS = {
     # A new task's head starts as a copy of the last one instead of at random.
     "new0+head_previous": ({"min_steps": 0, "head_init": "previous"}, {}),
     "new+head_previous": ({"head_init": "previous"}, {}),
+    "new0+head_zero_output": ({"min_steps": 0}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
@@ -180,13 +181,29 @@ class OrderFixedRegressor(SplitSeedRegressor):
     fixed = ("order",)
 
 
+class ZeroOutputRegressor(TaskIncrementalRegressor):
+    """A prototype: every new head's output layer starts at zero (the head predicts
+    the standardised mean, and only its hidden layer is random), to see whether a
+    quieter start narrows the initialisation's spread."""
+
+    def _task_index(self, label):
+        new = label not in self.tasks_
+        index = super()._task_index(label)
+        if new:
+            with torch.no_grad():
+                for parameter in self.module_.heads[-1].net[-1].parameters():
+                    parameter.zero_()
+        return index
+
+
 #: Variants fitted by another class than TaskIncrementalRegressor.
 VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new0+init_fixed": InitFixedRegressor,
                    "new0+backbone_fixed": BackboneFixedRegressor,
                    "new0+heads_fixed": HeadsFixedRegressor,
                    "new0+order_fixed": OrderFixedRegressor,
-                   "new+init_fixed": InitFixedRegressor}
+                   "new+init_fixed": InitFixedRegressor,
+                   "new0+head_zero_output": ZeroOutputRegressor}
 
 
 def continual_model(name, variant):

@@ -72,3 +72,12 @@ def test_variants_name_their_class(script):
                       script.OrderFixedRegressor)
     plain = script.continual_model("replay", "new0+cosine")
     assert type(plain) is TaskIncrementalRegressor and plain.lr_schedule == "cosine"
+
+
+def test_the_zero_output_prototype_starts_every_head_at_the_mean(script, gait):
+    est = _fitted(script.ZeroOutputRegressor, 0, gait)
+    assert len(est.module_.heads) == 3
+    for head in est.module_.heads.requires_grad_(False):  # lr ~0: still where they started
+        last = head.net[-1]
+        assert float(last.weight.abs().max()) < 1e-6 and float(last.bias.abs().max()) < 1e-6
+        assert float(head.net[0].weight.abs().max()) > 0.01  # the hidden layer is random
