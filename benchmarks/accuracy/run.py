@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 import torch
 from scipy.stats import wilcoxon
-from sklearn.base import clone
+from sklearn.base import BaseEstimator, RegressorMixin, clone
 from sklearn.ensemble import RandomForestRegressor
 from sklearn.linear_model import Ridge
 from sklearn.pipeline import make_pipeline
@@ -109,6 +109,8 @@ VARIANTS = {
     "new0+head_previous": ({"min_steps": 0, "head_init": "previous"}, {}),
     "new+head_previous": ({"head_init": "previous"}, {}),
     "new0+head_zero_output": ({"min_steps": 0}, {}),
+    # The mean of three models from three seeds (InitEnsemble, a prototype).
+    "new0+ensemble3": ({"min_steps": 0}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
@@ -196,6 +198,31 @@ class ZeroOutputRegressor(TaskIncrementalRegressor):
         return index
 
 
+class InitEnsemble(RegressorMixin, BaseEstimator):
+    """A prototype: the mean prediction of ``n_members`` copies of ``estimator``, each
+    learning the same tasks from its own seed (drawn from ``random_state``), to measure
+    how much averaging initialisations narrows the spread, and what it costs."""
+
+    def __init__(self, estimator=None, n_members=3, random_state=None):
+        self.estimator = estimator
+        self.n_members = n_members
+        self.random_state = random_state
+
+    def partial_fit(self, X, y, task=None, sequence=None):
+        if not hasattr(self, "members_"):
+            rng = check_random_state(self.random_state)
+            self.members_ = [clone(self.estimator).set_params(
+                random_state=int(rng.randint(np.iinfo(np.int32).max)))
+                for _ in range(self.n_members)]
+        for member in self.members_:
+            member.partial_fit(X, y, task=task, sequence=sequence)
+        return self
+
+    def predict(self, X, task=None, sequence=None):
+        return np.mean([m.predict(X, task=task, sequence=sequence) for m in self.members_],
+                       axis=0)
+
+
 #: Variants fitted by another class than TaskIncrementalRegressor.
 VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new0+init_fixed": InitFixedRegressor,
@@ -205,6 +232,9 @@ VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new+init_fixed": InitFixedRegressor,
                    "new0+head_zero_output": ZeroOutputRegressor}
 
+#: Variants whose model is an InitEnsemble of this many members.
+ENSEMBLES = {"new0+ensemble3": 3}
+
 
 def continual_model(name, variant):
     params, strategy_params = VARIANTS[variant]
@@ -212,7 +242,10 @@ def continual_model(name, variant):
     estimator = VARIANT_CLASSES.get(variant, TaskIncrementalRegressor)
     # Scored with the true task: no mode recogniser (its own random stream, so the
     # regression is the same with or without it; it only costs training time).
-    return estimator(strategy=strategy, **{"recognizer": None, **params, **OVERRIDES})
+    model = estimator(strategy=strategy, **{"recognizer": None, **params, **OVERRIDES})
+    if variant in ENSEMBLES:
+        return InitEnsemble(model, n_members=ENSEMBLES[variant])
+    return model
 
 
 def window_of(variant):
