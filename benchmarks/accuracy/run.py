@@ -11,6 +11,11 @@ causal windows and splits (``PerTaskRegressor``), and a joint multitask model (a
 at once: the upper reference). Cells run through ``skprospective.evaluation.run_grid``
 (``--jobs``/``--scheduler``), one torch thread each.
 
+Two kinds of variants fit another model: ``SplitSeedRegressor`` and its subclasses give
+the initialisation and the training order seeds of their own and hold one at seed 0 (the
+spread's cause), and two prototypes try what a start can do about it
+(``ZeroOutputRegressor``, ``InitEnsemble``).
+
 Every record goes to ``results.json`` beside this file (merged: a rerun replaces the cells it
 recomputes) and the tables to ``results.md``.
 
@@ -107,7 +112,6 @@ VARIANTS = {
     "new+init_fixed": ({}, {}),
     # A new task's head starts as a copy of the last one instead of at random.
     "new0+head_previous": ({"min_steps": 0, "head_init": "previous"}, {}),
-    "new+head_previous": ({"head_init": "previous"}, {}),
     "new0+head_zero_output": ({"min_steps": 0}, {}),
     # The mean of three models from three seeds (InitEnsemble, a prototype).
     "new0+ensemble3": ({"min_steps": 0}, {}),
