@@ -34,3 +34,42 @@ def code_revision(path=None):
         return git("rev-parse", "--short", "HEAD") + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def environment():
+    """What the numbers of a run depend on beyond the code: CPU and library builds.
+
+    The same revision and seed give the same model only in the same environment (float
+    kernels differ between CPUs and builds, and training amplifies the last digits), so
+    a run records it beside its revision.
+
+    Returns
+    -------
+    environment : dict
+        ``cpu`` (the model name, or the architecture where it is unknown), ``cores``,
+        ``simd`` (the vector instructions torch's CPU kernels use here, e.g.
+        ``"AVX2"``), and the versions of ``python``, ``torch`` and ``numpy``.
+
+    Examples
+    --------
+    >>> sorted(environment())
+    ['cores', 'cpu', 'numpy', 'python', 'simd', 'torch']
+    """
+    import os
+    import platform
+
+    import numpy
+    import torch
+
+    cpu = platform.machine()
+    try:
+        with open("/proc/cpuinfo") as info:
+            names = [line.split(":", 1)[1].strip() for line in info
+                     if line.startswith("model name")]
+        cpu = names[0] if names else cpu
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(),
+            "simd": torch.backends.cpu.get_cpu_capability(),
+            "python": platform.python_version(), "torch": torch.__version__,
+            "numpy": numpy.__version__}

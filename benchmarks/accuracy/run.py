@@ -47,7 +47,7 @@ from sklearn.utils import check_random_state
 from tqdm.auto import tqdm
 
 from skprospective import TaskIncrementalRegressor
-from skprospective._provenance import code_revision
+from skprospective._provenance import code_revision, environment
 from skprospective.estimators import PerTaskRegressor
 from skprospective.evaluation import BENCHMARKS, benchmark_streams, run_grid
 from skprospective.metrics import nrmse, r2, rmse
@@ -563,6 +563,7 @@ def main(argv=None):
                  "jobs": args.jobs,
                  "overrides": dict(OVERRIDES), "wall_seconds": 0.0,
                  "machine": f"{os.cpu_count()} cores, {platform.machine()}",
+                 "environment": environment(),
                  "complete": False}
         results["runs"].append(entry)
 
