@@ -1,5 +1,7 @@
 """Which code produced a result: for benchmark reports."""
 
+import os
+import platform
 import subprocess
 from pathlib import Path
 
@@ -55,9 +57,7 @@ def environment():
     >>> sorted(environment())
     ['cores', 'cpu', 'numpy', 'python', 'simd', 'torch']
     """
-    import os
-    import platform
-
+    # Imported here: revisions are asked for where torch is not needed.
     import numpy
     import torch
 
