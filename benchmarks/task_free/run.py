@@ -31,7 +31,7 @@ from sklearn.metrics import balanced_accuracy_score
 from tqdm.auto import tqdm
 
 from skprospective import TaskIncrementalRegressor
-from skprospective._provenance import code_revision
+from skprospective._provenance import code_revision, environment
 from skprospective.deploy import decide_modes
 from skprospective.evaluation import (
     BENCHMARKS,
@@ -50,6 +50,53 @@ THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
 #: the recogniser only every period (``ModeSwitcher(period=)``) at the default decisions.
 DECISION_GRID = ([(t, d, None) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
                  + [(THRESHOLD, DWELL, p) for p in (0.02, 0.05, 0.1)])
+#: ``recognizer_window`` values refitted on the same model's last recogniser training set
+#: (paired: same regression, same windows and labels, same seed); None: the whole window.
+SUB_WINDOWS = (None, 8, 12, 16)
+
+
+class RecordingRegressor(TaskIncrementalRegressor):
+    """The estimator, keeping the (windows, task index) parts its last recogniser learned
+    from, so that other recognisers can be fitted on exactly the same data."""
+
+    def _update_recognizer(self, parts, seed):
+        self.recognizer_parts_ = (parts, seed)
+        super()._update_recognizer(parts, seed)
+
+
+def sub_window_rows(model, X, y, task, rate, steady):
+    """Mode and R² metrics of summary recognisers of each :data:`SUB_WINDOWS` length,
+    refitted on the model's last recogniser training set; the model is left as it was."""
+    import torch
+
+    from skprospective.estimators._recognizer import fit_recognizer
+
+    parts, seed = model.recognizer_parts_
+    windows = torch.cat([w for w, _ in parts])
+    labels = torch.cat([torch.full((len(w),), i, dtype=torch.long) for w, i in parts])
+    original = (model.recognizer_window, model.recognizer_)
+    rows = []
+    try:
+        for length in SUB_WINDOWS:
+            model.recognizer_window = length
+            model.recognizer_ = fit_recognizer(model, windows, labels, seed + 104729)
+            proba = model.predict_task_proba(X)
+            per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
+            switched = decide_modes(proba, model.tasks_, rate, threshold=THRESHOLD,
+                                    dwell=DWELL)
+            m = mode_metrics(task, switched, rate, labels=list(model.tasks_))
+            rows.append({"length": length,
+                         "steady_accuracy": balanced_accuracy_score(
+                             task[steady].astype(str), per_window[steady].astype(str)),
+                         "switched_accuracy": m["balanced_accuracy"],
+                         "switched_delay": m["mean_switch_delay"],
+                         "switched_false_per_min": m["false_switches_per_minute"],
+                         "r2_auto": r2(y, model.predict(X, task=per_window)),
+                         "r2_switched": r2(y, model.predict(X, task=switched)),
+                         "r2_soft": r2(y, model.predict(X, task="soft"))})
+    finally:
+        model.recognizer_window, model.recognizer_ = original
+    return rows
 
 
 def _fit(estimator, stream):
@@ -62,7 +109,7 @@ def cell(dataset, stream_name, stream, seed, overrides):
     rate = BENCHMARKS[dataset].sampling_rate
     params = {"random_state": seed, **overrides}
     start = time.perf_counter()
-    model = _fit(TaskIncrementalRegressor(**params), stream)
+    model = _fit(RecordingRegressor(**params), stream)
     shared = _fit(TaskIncrementalRegressor(head="shared", **params), stream)
     seconds = time.perf_counter() - start
     X, y, task = stitch_stream(stream, repeats=2)
@@ -92,6 +139,8 @@ def cell(dataset, stream_name, stream, seed, overrides):
                                  "delay": m["mean_switch_delay"],
                                  "false_per_min": m["false_switches_per_minute"],
                                  "r2": r2(y, model.predict(X, task=decided))})
+    row["sub_windows"] = (sub_window_rows(model, X, y, task, rate, steady)
+                          if model.recognizer == "summary" else [])
     predictions = {"oracle": model.predict(X, task=task), "auto": model.predict(X, task=per_window),
                    "switched": model.predict(X, task=switched),
                    "soft": model.predict(X, task="soft"), "shared_head": shared.predict(X)}
@@ -139,7 +188,53 @@ def render(results):
             lines.append(f"| {dataset} | {kind} | {len(per_seed)} | " + " | ".join(cells)
                          + " |")
     lines += decision_table(frame)
+    lines += sub_window_table(frame)
     return "\n".join(lines) + "\n"
+
+
+def sub_window_table(frame):
+    """Each summary sub-window length against the whole window, paired per cell."""
+    from scipy.stats import wilcoxon
+
+    if not len(frame) or "sub_windows" not in frame:
+        return []
+    rows = [{"dataset": r["dataset"], "stream": r["stream"], "seed": r["seed"],
+             "revision": r["revision"], **d}
+            for r in frame.to_dict(orient="records") if isinstance(r.get("sub_windows"), list)
+            for d in r["sub_windows"]]
+    if not rows:
+        return []
+    table = pd.DataFrame(rows)
+    table["length"] = table["length"].fillna(0).astype(int)  # 0: the whole window
+    metrics = ["steady_accuracy", "switched_accuracy", "switched_delay",
+               "switched_false_per_min", "r2_auto", "r2_switched"]
+    lines = ["", "## Summary sub-windows (`recognizer_window`, same models)", "",
+             "Per cell, the summary recogniser refitted on the very windows and labels its "
+             "model's last recogniser learned from, with `recognizer_window` L (– : one "
+             "summary of the whole window, the estimator's default); decisions as above. "
+             "Mean ± sd over seeds (and subjects); Δ: steady-state accuracy minus the "
+             "whole window's in the same cell, with the Wilcoxon signed-rank p over cells.",
+             "", "| dataset | L | cells | steady-state accuracy | Δ steady (p) | accuracy "
+             "(switched) | switch delay s | false switches / min | R² auto | R² switched "
+             "| code |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for dataset in BENCHMARKS:
+        part = table[table["dataset"] == dataset]
+        if part.empty:
+            continue
+        key = ["stream", "seed"]
+        base = part[part["length"] == 0].set_index(key)["steady_accuracy"]
+        for length, group in part.groupby("length", sort=True):
+            cells = [f"{group[m].mean():.3f} ± {group[m].std(ddof=1):.3f}"
+                     if len(group) > 1 else f"{group[m].mean():.3f}" for m in metrics]
+            delta = "–"
+            if length:
+                diff = (group.set_index(key)["steady_accuracy"] - base).dropna()
+                p = wilcoxon(diff).pvalue if len(diff) >= 5 and diff.abs().sum() else np.nan
+                delta = f"{diff.mean():+.3f} (p {p:.3g})"
+            revisions = ",".join(sorted(set(group["revision"])))
+            lines.append(f"| {dataset} | {length or '–'} | {len(group)} | {cells[0]} | "
+                         f"{delta} | " + " | ".join(cells[1:]) + f" | {revisions} |")
+    return lines
 
 
 def decision_table(frame):
@@ -189,6 +284,8 @@ def main(argv=None):
     parser.add_argument("--recognizer", choices=("summary", "features", "windows"),
                         default="summary",
                         help="the estimators' recognizer (default: summary, the default)")
+    parser.add_argument("--recognizer-window", type=int, default=None,
+                        help="the estimators' recognizer_window (default: theirs)")
     parser.add_argument("--jobs", type=int, default=1,
                         help="cells run at once, one process and one torch thread each")
     parser.add_argument("--report-only", action="store_true",
@@ -203,6 +300,8 @@ def main(argv=None):
             return 2
         overrides = {} if args.max_epochs is None else {"max_epochs": args.max_epochs}
         overrides["recognizer"] = args.recognizer
+        if args.recognizer_window is not None:
+            overrides["recognizer_window"] = args.recognizer_window
         datasets = [d for d in args.datasets.split(",")
                     if BENCHMARKS[d].folder is None
                     or (args.data_dir / BENCHMARKS[d].folder).is_dir()]
@@ -229,7 +328,7 @@ def main(argv=None):
                                    and r.get("recognizer", "features") == args.recognizer)]
         results["runs"].append({"revision": revision, "recognizer": args.recognizer, "date": time.strftime("%Y-%m-%d %H:%M"),
                                 "datasets": ",".join(datasets), "seeds": args.seeds,
-                                "overrides": overrides,
+                                "overrides": overrides, "environment": environment(),
                                 "wall_seconds": time.perf_counter() - start})
         path.write_text(json.dumps(results, indent=1) + "\n")
     (HERE / "results.md").write_text(render(results))

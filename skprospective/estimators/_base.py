@@ -161,6 +161,15 @@ BASE_PARAMETERS = """\
         unsure (accuracy 0.72) on two modes that one sensor's level tells apart, where 60
         reached 1.0
         (``tests/evaluation/test_task_free.py`` is that stream).
+    recognizer_window : int or None, default=None
+        Samples per summary of the ``"summary"`` recogniser (the other kinds ignore it).
+        None: one summary of the whole ``window``. An int ``L`` below ``window``: the
+        logistic regression is fitted on the newest ``L`` samples of each training
+        window, and a window's logits are the mean of those of its ``window - L + 1``
+        sub-windows of ``L`` samples (``SummaryClassifier(length=L)``): the evidence
+        still spans the window, but each summary mixes less of the previous activity
+        just after a change of mode. ``benchmarks/task_free/results.md`` (its
+        sub-window table) measures it on every shared dataset.
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's
@@ -266,6 +275,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "lr_schedule": [StrOptions(set(LR_SCHEDULES))],
         "recognizer": [StrOptions({"features", "summary", "windows"}), None],
         "recognizer_epochs": [Interval(Integral, 1, None, closed="left")],
+        "recognizer_window": [Interval(Integral, 1, None, closed="left"), None],
         "callbacks": [list, None],
         "random_state": ["random_state"],
         "n_threads": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
@@ -299,6 +309,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         random_state=None,
         recognizer="summary",
         recognizer_epochs=60,
+        recognizer_window=None,
         n_threads="auto",
         verbose=0,
     ):
@@ -325,6 +336,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         self.random_state = random_state
         self.recognizer = recognizer
         self.recognizer_epochs = recognizer_epochs
+        self.recognizer_window = recognizer_window
         self.n_threads = n_threads
         self.verbose = verbose
 

@@ -12,7 +12,8 @@ Format version 2 stores rehearsal windows compactly: the windows kept for a task
 overlap, so each task's distinct sample rows are stored once and the windows as int32
 indices into them (the reservoir's own ``state_dict`` does the same for its kept
 steps). Files of version 1 (every window stored whole) still load. The mode recogniser
-is stored as its kind and ``state_dict``; a file written without it loads without one.
+is stored as its kind and ``state_dict`` (and a summary recogniser's sub-window
+length); a file written without it loads without one.
 """
 
 import pickle
@@ -69,6 +70,8 @@ def _plain_params(estimator):
 
 
 def _restored_params(params):
+    # Files from before recognizer_window hold whole-window summary recognisers.
+    params = {"recognizer_window": None, **params}
     strategy = params.get("strategy")
     if isinstance(strategy, dict):
         params = {**params, "strategy": _STRATEGY_CLASSES[strategy["class"]](
@@ -100,6 +103,8 @@ def fitted_state(estimator):
     if recognizer is not None:
         state["recognizer"] = {"kind": str(recognizer.kind),
                                "module": recognizer.state_dict()}
+        if getattr(recognizer, "length", None) is not None:
+            state["recognizer"]["length"] = int(recognizer.length)
     if hasattr(estimator, "feature_names_in_"):
         state["feature_names_in"] = [str(f) for f in estimator.feature_names_in_]
     return state
@@ -109,7 +114,9 @@ def _restored_recognizer(estimator, saved):
     """The recogniser module of :func:`fitted_state`, rebuilt to its saved shapes."""
     if saved is None:
         return None
-    module = new_recognizer(estimator, saved["kind"], len(estimator.tasks_))
+    # A file without "length" was written by a whole-window summary (or a network).
+    module = new_recognizer(estimator, saved["kind"], len(estimator.tasks_),
+                            length=saved.get("length"))
     module.load_state_dict(saved["module"])
     return module.eval()
 

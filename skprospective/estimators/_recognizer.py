@@ -29,11 +29,20 @@ def recognizer_inputs(estimator, module, windows):
         return estimator.module_.features(windows).clone()
 
 
-def new_recognizer(estimator, kind, n_tasks):
+def summary_length(estimator):
+    """Sub-window length of the estimator's summary recogniser (None: the whole window)."""
+    length = estimator.recognizer_window
+    return None if length is None or length >= estimator.window else int(length)
+
+
+def new_recognizer(estimator, kind, n_tasks, length="estimator"):
     """An untrained recogniser of ``kind`` for a fitted estimator's shapes (``module.kind``
-    set): what :func:`fit_recognizer` trains and what a loaded model's weights go into."""
+    set): what :func:`fit_recognizer` trains and what a loaded model's weights go into.
+    ``length``: a summary recogniser's sub-window (``"estimator"``: from
+    ``recognizer_window``; a loaded model passes the one it was saved with)."""
     if kind == "summary":
-        module = SummaryClassifier(estimator.n_features_in_, n_tasks)
+        length = summary_length(estimator) if length == "estimator" else length
+        module = SummaryClassifier(estimator.n_features_in_, n_tasks, length=length)
     elif kind == "windows":
         module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
     else:

@@ -1,6 +1,7 @@
 """Mode recognisers: which task (locomotion mode) a causal window comes from."""
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from ._tcn import TCNBackbone
@@ -116,6 +117,42 @@ def window_statistics(windows):
                      dim=1)
 
 
+def sliding_statistics(windows, length):
+    """:func:`window_statistics` of every ``length``-sample sub-window, averaged over them.
+
+    The ``window - length + 1`` sub-windows end at each position of the window from
+    ``length - 1`` on. Pooling operations only (one pass each, and plain ONNX operators).
+    The sd is taken as ``sqrt(E[x^2] - E[x]^2)``, which agrees with the centred form up
+    to float32 rounding on scaled windows.
+
+    Parameters
+    ----------
+    windows : Tensor of shape (batch, window, n_features)
+    length : int
+        Samples per sub-window, ``1 <= length <= window``.
+
+    Returns
+    -------
+    statistics : Tensor of shape (batch, 5 * n_features)
+
+    Examples
+    --------
+    >>> import torch
+    >>> windows = torch.randn(2, 6, 3)
+    >>> torch.allclose(sliding_statistics(windows, 6), window_statistics(windows), atol=1e-5)
+    True
+    """
+    x = windows.transpose(1, 2)  # (batch, n_features, window): pooling runs over time
+    mean = F.avg_pool1d(x, length, stride=1)
+    sd = torch.sqrt((F.avg_pool1d(x * x, length, stride=1) - mean * mean).clamp(min=0.0)
+                    + 1e-6)
+    minimum = -F.max_pool1d(-x, length, stride=1)
+    maximum = F.max_pool1d(x, length, stride=1)
+    newest = x[:, :, length - 1:]
+    return torch.cat([part.mean(dim=2) for part in (mean, sd, newest, minimum, maximum)],
+                     dim=1)
+
+
 class SummaryClassifier(nn.Module):
     """Task logits from a linear model of the window's per-channel summary statistics.
 
@@ -126,12 +163,21 @@ class SummaryClassifier(nn.Module):
     themselves (``benchmarks/task_free/results.md`` compares them); independent of the
     regression's backbone, so new tasks do not shift its inputs.
 
+    With ``length``, the statistics are those of ``length``-sample sub-windows: the model
+    is fitted on the newest ``length`` samples of each training window, and a window's
+    logits are the mean of its sub-windows' logits (the logits are affine in the
+    statistics, so that is the model applied to :func:`sliding_statistics`). Its softmax
+    is the normalised geometric mean of the sub-windows' probabilities: evidence pooled
+    over the whole window from summaries that each mix less of a previous activity.
+
     Parameters
     ----------
     n_features : int
         Sensor channels per time step.
     n_tasks : int
         Number of tasks (classes).
+    length : int or None, default=None
+        Samples per summarised sub-window; None summarises the whole window.
 
     Examples
     --------
@@ -141,15 +187,24 @@ class SummaryClassifier(nn.Module):
     torch.Size([50, 15])
     >>> module(torch.zeros(5, 16, 3)).shape
     torch.Size([5, 4])
+    >>> SummaryClassifier(3, 4, length=8)(torch.zeros(5, 16, 3)).shape
+    torch.Size([5, 4])
     """
 
     reads_windows = True
 
-    def __init__(self, n_features, n_tasks):
+    def __init__(self, n_features, n_tasks, length=None):
         super().__init__()
+        if length is not None and int(length) < 1:
+            raise ValueError(f"length must be a positive number of samples, got {length}.")
+        self.length = None if length is None else int(length)
         self.register_buffer("stat_mean", torch.zeros(5 * n_features))
         self.register_buffer("stat_scale", torch.ones(5 * n_features))
         self.out = nn.Linear(5 * n_features, n_tasks)
+
+    def statistics(self, windows):
+        """The (unstandardised) statistics the linear layer reads, ``(batch, 5 * n_features)``."""
+        return summary_statistics(windows, self.length)
 
     def fit_scaling(self, windows, batch=4096):
         """Standardise the statistics by their mean and sd over ``windows``.
@@ -164,9 +219,12 @@ class SummaryClassifier(nn.Module):
         Returns
         -------
         standardised : Tensor of shape (n, 5 * n_features)
-            The windows' standardised statistics: what the linear layer ``out`` reads, so that training
-            need not recompute them every epoch.
+            The windows' standardised statistics (of their newest ``length`` samples
+            when ``length`` is set): what the linear layer ``out`` is fitted on, so that
+            training need not recompute them every epoch.
         """
+        if self.length is not None:
+            windows = windows[:, -self.length:]
         with torch.no_grad():
             stats = torch.cat([window_statistics(windows[i:i + batch])
                                for i in range(0, len(windows), batch)])
@@ -188,7 +246,16 @@ class SummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_tasks)
             Unnormalised log-probabilities of each task.
         """
-        return self.out((window_statistics(windows) - self.stat_mean) / self.stat_scale)
+        return self.out((self.statistics(windows) - self.stat_mean) / self.stat_scale)
+
+
+def summary_statistics(windows, length=None):
+    """What a :class:`SummaryClassifier` of sub-window ``length`` summarises of ``windows``:
+    :func:`window_statistics` of the whole window (``length`` None, or not shorter than
+    the window), else :func:`sliding_statistics`."""
+    if length is None or length >= windows.shape[1]:
+        return window_statistics(windows)
+    return sliding_statistics(windows, length)
 
 
 class FoldedSummaryClassifier(nn.Module):
@@ -233,6 +300,7 @@ class FoldedSummaryClassifier(nn.Module):
         weight = weight / classifier.stat_scale.double()
         bias = bias - weight @ classifier.stat_mean.double()
         self.n_features = n_stats // 5
+        self.length = classifier.length
         self.register_buffer("weight", weight.T.float().contiguous())  # (5 F, n_columns)
         self.register_buffer("bias", bias.float())
         self.eps = 1e-6
@@ -250,15 +318,19 @@ class FoldedSummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_columns)
             Unnormalised log-probabilities of the kept tasks.
         """
-        length = windows.shape[1]
-        mean = windows.mean(dim=1, keepdim=True)
-        centred = windows - mean
-        sd = torch.sqrt((centred * centred).mean(dim=1, keepdim=True) + self.eps)
-        stats = torch.cat([mean, sd, windows[:, length - 1:], windows.amin(dim=1, keepdim=True),
-                           windows.amax(dim=1, keepdim=True)], dim=1)  # (batch, 5, F)
+        if self.length is not None and self.length < windows.shape[1]:
+            flat = sliding_statistics(windows, self.length)
+        else:
+            length = windows.shape[1]
+            mean = windows.mean(dim=1, keepdim=True)
+            centred = windows - mean
+            sd = torch.sqrt((centred * centred).mean(dim=1, keepdim=True) + self.eps)
+            stats = torch.cat([mean, sd, windows[:, length - 1:],
+                               windows.amin(dim=1, keepdim=True),
+                               windows.amax(dim=1, keepdim=True)], dim=1)  # (batch, 5, F)
+            flat = stats.reshape(stats.shape[0], 5 * self.n_features)
         # addmm: one Gemm in ONNX instead of MatMul and Add.
-        return torch.addmm(self.bias, stats.reshape(stats.shape[0], 5 * self.n_features),
-                           self.weight)
+        return torch.addmm(self.bias, flat, self.weight)
 
 
 __all__ = ["FeatureClassifier", "FoldedSummaryClassifier", "SummaryClassifier",

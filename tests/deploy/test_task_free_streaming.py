@@ -390,3 +390,46 @@ def test_a_saved_model_keeps_its_recogniser(modes_model, stitched, tmp_path):
                                   modes_model.predict_task_proba(stitched))
     np.testing.assert_array_equal(loaded.predict(stitched, task="auto"),
                                   modes_model.predict(stitched, task="auto"))
+
+
+def test_a_sub_window_recogniser_exports_saves_and_loads(stitched, tmp_path):
+    """recognizer_window: the artifact's task_proba and a loaded model's equal the
+    estimator's; a file from before the parameter loads as a whole-window summary."""
+    import onnxruntime as ort
+    import torch
+
+    from skprospective.preprocessing import causal_window_indices
+
+    (X_walk, y_walk), (X_fast, y_fast) = two_modes()
+    est = incremental(recognizer_window=3)
+    est.partial_fit(X_walk[:300], y_walk[:300], task="walk")
+    est.partial_fit(X_fast[:300], y_fast[:300], task="fast")
+    assert est.recognizer_.length == 3
+    whole = incremental(recognizer_window=est.window)  # not shorter: the whole window
+    whole.partial_fit(X_walk[:300], y_walk[:300], task="walk")
+    whole.partial_fit(X_fast[:300], y_fast[:300], task="fast")
+    assert whole.recognizer_.length is None
+    assert not np.allclose(whole.predict_task_proba(stitched), est.predict_task_proba(stitched))
+
+    export_model(est, tmp_path / "m.onnx", sampling_rate=RATE)
+    windows = stitched[causal_window_indices(len(stitched), est.window)].astype(np.float32)
+    session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
+    proba = session.run(["task_proba"], {"windows": windows})[0]
+    np.testing.assert_allclose(proba, est.predict_task_proba(stitched), atol=1e-4)
+
+    save_model(est, tmp_path / "m.skp")
+    loaded = load_model(tmp_path / "m.skp")
+    assert loaded.recognizer_window == 3 and loaded.recognizer_.length == 3
+    np.testing.assert_array_equal(loaded.predict_task_proba(stitched),
+                                  est.predict_task_proba(stitched))
+
+    # An older file: no recognizer_window parameter, no saved length.
+    save_model(whole, tmp_path / "old.skp")
+    archive = torch.load(tmp_path / "old.skp", weights_only=True)
+    archive["params"].pop("recognizer_window")
+    archive["state"]["recognizer"].pop("length", None)
+    torch.save(archive, tmp_path / "old.skp")
+    old = load_model(tmp_path / "old.skp")
+    assert old.recognizer_window is None and old.recognizer_.length is None
+    np.testing.assert_array_equal(old.predict_task_proba(stitched),
+                                  whole.predict_task_proba(stitched))

@@ -1,6 +1,7 @@
 """The folded summary recogniser (what device artifacts run) equals the fitted one."""
 
 import numpy as np
+import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -45,3 +46,51 @@ def test_folded_summary_keeps_every_column_by_default():
     windows = torch.randn(4, 8, 2)
     torch.testing.assert_close(FoldedSummaryClassifier(module)(windows), module(windows),
                                rtol=1e-4, atol=1e-4)
+
+
+@settings(max_examples=40, deadline=None)
+@given(n_features=st.integers(1, 4), window=st.integers(1, 24), seed=st.integers(0, 2**16),
+       data=st.data())
+def test_sliding_statistics_average_every_sub_window(n_features, window, seed, data):
+    from skprospective.nn._recognizer import sliding_statistics, window_statistics
+
+    length = data.draw(st.integers(1, window))
+    windows = torch.randn(5, window, n_features,
+                          generator=torch.Generator().manual_seed(seed)) * 3
+    by_hand = torch.stack([window_statistics(windows[:, end - length:end])
+                           for end in range(length, window + 1)]).mean(dim=0)
+    torch.testing.assert_close(sliding_statistics(windows, length), by_hand,
+                               rtol=1e-4, atol=1e-4)
+
+
+@settings(max_examples=30, deadline=None)
+@given(n_features=st.integers(1, 4), window=st.integers(2, 24), n_tasks=st.integers(2, 5),
+       seed=st.integers(0, 2**16), data=st.data())
+def test_a_sub_window_recogniser_averages_its_sub_windows_logits(n_features, window,
+                                                                 n_tasks, seed, data):
+    length = data.draw(st.integers(1, window - 1))
+    generator = torch.Generator().manual_seed(seed)
+    module = SummaryClassifier(n_features, n_tasks, length=length)
+    with torch.no_grad():
+        module.out.weight.normal_(generator=generator)
+    module.fit_scaling(torch.randn(40, window, n_features, generator=generator))
+    whole = SummaryClassifier(n_features, n_tasks)  # the same model, one sub-window at a time
+    whole.load_state_dict(module.state_dict())
+    windows = torch.randn(6, window, n_features, generator=generator)
+    with torch.no_grad():
+        expected = torch.stack([whole(windows[:, end - length:end])
+                                for end in range(length, window + 1)]).mean(dim=0)
+        got = module(windows)
+        folded = FoldedSummaryClassifier(module)(windows)
+    torch.testing.assert_close(got, expected, rtol=1e-3, atol=1e-3)
+    torch.testing.assert_close(folded, got, rtol=1e-3, atol=1e-3)
+
+
+def test_fit_scaling_of_a_sub_window_recogniser_reads_the_newest_samples():
+    module = SummaryClassifier(1, 2, length=2)
+    windows = torch.tensor([[[5.0], [1.0], [3.0]], [[-7.0], [0.0], [2.0]]])
+    module.fit_scaling(windows)
+    # Means of the newest two samples: 2 and 1.
+    assert module.stat_mean[0].item() == pytest.approx(1.5)
+    with pytest.raises(ValueError, match="length must be a positive"):
+        SummaryClassifier(1, 2, length=0)
