@@ -2,8 +2,8 @@
 
 Models: ``TaskIncrementalRegressor`` (TCN, window 32) on the bundled OpenCap activities,
 the seven tasks of ``skprospective demo`` in order, one epoch per task (latency depends on
-the architecture, not on the fit), once per recogniser kind (``summary``, the default, and
-``features``). One ONNX artifact without recogniser (``export_model(recognizer=False)``)
+the architecture, not on the fit), once per recogniser kind (``summary``, the default;
+``summary/12``, the summary with ``recognizer_window=12``; and ``features``). One ONNX artifact without recogniser (``export_model(recognizer=False)``)
 and one with each kind's; one thread.
 
 Variants, interleaved in rounds (the order reversed every other round) so that load from
@@ -36,12 +36,13 @@ TASKS = ["walking", "walking_toe_in", "walking_toe_out", "walking_trunk_sway",
          "sit_to_stand", "squat", "drop_jump"]
 
 
-KINDS = ("summary", "features")  # the default recogniser first
+#: Recognisers measured, the default first; "summary/L": recognizer_window=L.
+KINDS = ("summary", "summary/12", "features")
 #: ModeSwitcher(period=) of the periodic variants: seconds between two recognitions.
 PERIOD = 0.05
 
 
-def fitted_model(recognizer):
+def fitted_model(kind):
     from skprospective import TaskIncrementalRegressor
     from skprospective.datasets import load_opencap_activities, residual_limb
 
@@ -49,9 +50,12 @@ def fitted_model(recognizer):
                           target="knee_angle_r", level="transfemoral")
     X, y = bunch.data.to_numpy(), np.asarray(bunch.target, dtype=float).ravel()
     task, sequence = np.asarray(bunch.task), np.asarray(bunch.sequence)
+    recognizer, _, length = kind.partition("/")
     est = TaskIncrementalRegressor(window=32, max_epochs=1, recognizer_epochs=5,
-                                   recognizer=recognizer, random_state=0)
-    for label in tqdm(TASKS, desc=f"fitting ({recognizer} recogniser)", unit="task"):
+                                   recognizer=recognizer,
+                                   recognizer_window=int(length) if length else None,
+                                   random_state=0)
+    for label in tqdm(TASKS, desc=f"fitting ({kind} recogniser)", unit="task"):
         rows = task == label
         est.partial_fit(X[rows], y[rows], task=label, sequence=sequence[rows])
     return est, X, bunch.sampling_rate
@@ -74,7 +78,7 @@ def predictors(models, rate, folder):
         "eager, fixed task": StreamingPredictor(first, task="walking"),
     }
     for kind, est in models.items():
-        path = Path(folder) / f"{kind}.onnx"
+        path = Path(folder) / f"{kind.replace('/', '-')}.onnx"
         export_model(est, path, sampling_rate=rate)
         sizes[f"with {kind} recogniser"] = path.stat().st_size
         variants[f"ONNX, fixed task, {kind} recogniser in the graph"] = (
