@@ -1,20 +1,23 @@
 """Mode recogniser: solvers and forms of the summary classifier, fitted on the same windows.
 
 The summary recogniser (``recognizer="summary"``) is a multinomial logistic regression of
-per-channel window statistics. Until this benchmark it was trained by the project's
-network loop (Adam, lr 1e-3, batch 256, at most 60 epochs, patience 5, classes weighted
-by inverse frequency); now it is solved to its optimum by scikit-learn's lbfgs (``C=1``,
-the same class weights). For each standard scenario and seed a
-``TaskIncrementalRegressor`` at its defaults (replay) learns the tasks in order; the
-windows it hands its recogniser after the last task (that task's windows and the replay
-samples of the earlier ones) are recorded, and both solvers are fitted on exactly those
-windows. Each is scored as ``benchmarks/task_free`` scores the estimator: the held-out end
-of every task stitched twice into one stream, balanced accuracy on steady-state windows
-(more than 0.3 s after a true change), and decisions over time (probability >= 0.8 for
-0.1 s): accuracy, mean switch delay, false switches per minute.
+per-channel window statistics. For each standard scenario and seed a
+``TaskIncrementalRegressor`` (replay) learns the tasks in order; the windows it hands its
+recogniser after the last task (that task's windows and the replay samples of the
+earlier ones) are recorded, and every candidate of :data:`SOLVERS` is fitted on exactly
+those windows: the network loop's Adam (lr 1e-3, batch 256, at most 60 epochs, patience
+5; the default until 20cbafa); lbfgs on the whole window at ``C=1`` (the default until
+``recognizer_window``) and ``C=0.1``; and lbfgs on sub-windows of 8, 12 and 16 samples
+(``recognizer_window``: fitted on the newest L samples of each window, logits averaged
+over the window's sub-windows; 16, half the window, is the default ``"auto"``), some at
+``C=0.1`` and ``0.01``. Classes are weighted by inverse frequency throughout. Each is
+scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
+stitched twice into one stream, balanced accuracy on steady-state windows (more than
+0.3 s after a true change), and decisions over time (probability >= 0.8 for 0.1 s):
+accuracy, mean switch delay, false switches per minute.
 
-The regression is trained with ``max_epochs=1, min_steps=0``: the summary recogniser reads the scaled
-windows, not the network, and what it is handed (the windows, the replay buffer) does not
+The regression is trained with ``max_epochs=1, min_steps=0``: the summary recogniser
+reads the scaled windows, not the network, and what it is handed (the windows, the replay buffer) does not
 depend on the regression's budget (the script checks this on the first cell against
 ``max_epochs=2``).
 
@@ -56,19 +59,20 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
                                    HERE.parents[2] / "shared" / "datasets"))
 THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
-#: Candidate -> (solver, recognizer_window L or None, lbfgs' C). The second is the default.
+#: Candidate -> (solver, recognizer_window L or None, lbfgs' C).
 SOLVERS = {
-    "adam (60 epochs, the previous default)": ("adam", None, 1.0),
-    "lbfgs (exact, the default)": ("lbfgs", None, 1.0),
-    "lbfgs, C=0.1": ("lbfgs", None, 0.1),
+    "adam (60 epochs, whole window; the default before 20cbafa)": ("adam", None, 1.0),
+    "lbfgs, whole window (the default before recognizer_window)": ("lbfgs", None, 1.0),
+    "lbfgs, whole window, C=0.1": ("lbfgs", None, 0.1),
     "lbfgs, sub-windows of 8": ("lbfgs", 8, 1.0),
     "lbfgs, sub-windows of 12": ("lbfgs", 12, 1.0),
-    "lbfgs, sub-windows of 16": ("lbfgs", 16, 1.0),
+    "lbfgs, sub-windows of 16 (the default: \"auto\", half the window)": ("lbfgs", 16, 1.0),
     "lbfgs, sub-windows of 8, C=0.1": ("lbfgs", 8, 0.1),
     "lbfgs, sub-windows of 12, C=0.1": ("lbfgs", 12, 0.1),
     "lbfgs, sub-windows of 12, C=0.01": ("lbfgs", 12, 0.01),
 }
-DEFAULT = "lbfgs (exact, the default)"
+#: What every other candidate is compared with, cell by cell.
+DEFAULT = "lbfgs, whole window (the default before recognizer_window)"
 
 
 class RecordHandover:
@@ -160,9 +164,9 @@ def render(results):
              "hands its recogniser after the last task); decisions over time: probability "
              f">= {THRESHOLD} for {DWELL} s; steady state: more than {STEADY} s after a true "
              "change. Mean ± sd over seeds of the mean over the dataset's streams (Hamner: "
-             "7 subjects). Δ: steady-state accuracy minus the default's in the same cell "
-             "(seed and stream), mean, cells where it is higher, and the Wilcoxon "
-             "signed-rank p over cells.", "",
+             "7 subjects). Δ: steady-state accuracy minus that "
+             "(seed and stream) of the whole-window lbfgs, mean, cells where it is "
+             "higher, and the Wilcoxon signed-rank p over cells.", "",
              "| dataset | candidate | " + " | ".join(t for _, t in METRICS) + " | Δ steady, "
              "higher in, p |", "|---|---|" + "---|" * (len(METRICS) + 1)]
     for dataset in dict.fromkeys(frame["dataset"]):

@@ -139,6 +139,7 @@ def cell(dataset, stream_name, stream, seed, overrides):
                                  "delay": m["mean_switch_delay"],
                                  "false_per_min": m["false_switches_per_minute"],
                                  "r2": r2(y, model.predict(X, task=decided))})
+    row["recognizer_length"] = getattr(model.recognizer_, "length", None)
     row["sub_windows"] = (sub_window_rows(model, X, y, task, rate, steady)
                           if model.recognizer == "summary" else [])
     predictions = {"oracle": model.predict(X, task=task), "auto": model.predict(X, task=per_window),
@@ -185,7 +186,12 @@ def render(results):
             per_seed = part.groupby("seed")[[c for c, _ in COLUMNS]].mean()
             cells = [f"{per_seed[c].mean():.3f} ± {per_seed[c].std(ddof=1):.3f}"
                      if len(per_seed) > 1 else f"{per_seed[c].mean():.3f}" for c, _ in COLUMNS]
-            lines.append(f"| {dataset} | {kind} | {len(per_seed)} | " + " | ".join(cells)
+            label = kind
+            if kind == "summary":  # records before recognizer_window: the whole window
+                lengths = part.get("recognizer_length", pd.Series(dtype=float)).dropna()
+                label += (f" (sub-windows of {int(lengths.iloc[0])})" if len(lengths)
+                          else " (whole window)")
+            lines.append(f"| {dataset} | {label} | {len(per_seed)} | " + " | ".join(cells)
                          + " |")
     lines += decision_table(frame)
     lines += sub_window_table(frame)
@@ -207,16 +213,17 @@ def sub_window_table(frame):
     table = pd.DataFrame(rows)
     table["length"] = table["length"].fillna(0).astype(int)  # 0: the whole window
     metrics = ["steady_accuracy", "switched_accuracy", "switched_delay",
-               "switched_false_per_min", "r2_auto", "r2_switched"]
+               "switched_false_per_min", "r2_auto", "r2_switched", "r2_soft"]
     lines = ["", "## Summary sub-windows (`recognizer_window`, same models)", "",
              "Per cell, the summary recogniser refitted on the very windows and labels its "
              "model's last recogniser learned from, with `recognizer_window` L (– : one "
-             "summary of the whole window, the estimator's default); decisions as above. "
+             "summary of the whole window; the default `\"auto\"` is 16 of the 32 "
+             "samples); decisions as above. "
              "Mean ± sd over seeds (and subjects); Δ: steady-state accuracy minus the "
              "whole window's in the same cell, with the Wilcoxon signed-rank p over cells.",
              "", "| dataset | L | cells | steady-state accuracy | Δ steady (p) | accuracy "
              "(switched) | switch delay s | false switches / min | R² auto | R² switched "
-             "| code |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| R² soft | code |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
         if part.empty:

@@ -161,15 +161,19 @@ BASE_PARAMETERS = """\
         unsure (accuracy 0.72) on two modes that one sensor's level tells apart, where 60
         reached 1.0
         (``tests/evaluation/test_task_free.py`` is that stream).
-    recognizer_window : int or None, default=None
+    recognizer_window : int, "auto" or None, default="auto"
         Samples per summary of the ``"summary"`` recogniser (the other kinds ignore it).
-        None: one summary of the whole ``window``. An int ``L`` below ``window``: the
-        logistic regression is fitted on the newest ``L`` samples of each training
-        window, and a window's logits are the mean of those of its ``window - L + 1``
-        sub-windows of ``L`` samples (``SummaryClassifier(length=L)``): the evidence
-        still spans the window, but each summary mixes less of the previous activity
-        just after a change of mode. ``benchmarks/task_free/results.md`` (its
-        sub-window table) measures it on every shared dataset.
+        An int ``L`` below ``window``: the logistic regression is fitted on the newest
+        ``L`` samples of each training window, and a window's logits are the mean of
+        those of its ``window - L + 1`` sub-windows of ``L`` samples
+        (``SummaryClassifier(length=L)``): the evidence still spans the window, but each
+        summary mixes less of the previous activity just after a change of mode.
+        ``"auto"``: half the window (16 of the default 32), or the whole window when
+        ``window`` is below 4. None: one summary of the whole window (the setting before
+        this parameter). On the same recogniser training windows, 16 of 32 raised the
+        steady-state accuracy on OpenCap (+0.010, 5 of 5 seeds) and CMU (to 1.000) and
+        cut false switches on EPIC and Hamner, at −0.013 per window on EPIC's
+        neighbouring speeds (``benchmarks/recognizer_training/results.md``).
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's
@@ -275,7 +279,8 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "lr_schedule": [StrOptions(set(LR_SCHEDULES))],
         "recognizer": [StrOptions({"features", "summary", "windows"}), None],
         "recognizer_epochs": [Interval(Integral, 1, None, closed="left")],
-        "recognizer_window": [Interval(Integral, 1, None, closed="left"), None],
+        "recognizer_window": [Interval(Integral, 1, None, closed="left"),
+                              StrOptions({"auto"}), None],
         "callbacks": [list, None],
         "random_state": ["random_state"],
         "n_threads": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
@@ -309,7 +314,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         random_state=None,
         recognizer="summary",
         recognizer_epochs=60,
-        recognizer_window=None,
+        recognizer_window="auto",
         n_threads="auto",
         verbose=0,
     ):

@@ -32,6 +32,8 @@ def recognizer_inputs(estimator, module, windows):
 def summary_length(estimator):
     """Sub-window length of the estimator's summary recogniser (None: the whole window)."""
     length = estimator.recognizer_window
+    if length == "auto":
+        length = estimator.window // 2 if estimator.window >= 4 else None
     return None if length is None or length >= estimator.window else int(length)
 
 

@@ -155,3 +155,24 @@ def test_summary_solver_gives_absent_classes_no_probability():
         assert proba[:, absent].max() < 1e-6
         np.testing.assert_allclose(proba.sum(1).numpy(), 1.0, atol=1e-6)
     assert proba[:, 1].min() > 1 - 1e-6  # one class seen: it is certain
+
+
+@pytest.mark.parametrize(("window", "setting", "expected"), [
+    (32, "auto", 16), (8, "auto", 4), (5, "auto", 2), (3, "auto", None),
+    (8, None, None), (8, 3, 3), (8, 8, None), (8, 20, None)])
+def test_recognizer_window_sets_the_summary_sub_window(window, setting, expected):
+    from skprospective.estimators._recognizer import summary_length
+
+    est = incremental(window=window, recognizer_window=setting)
+    assert summary_length(est) == expected
+    if window <= 8:  # a fitted model's recogniser reads that length
+        X, y, task, sequence = make_gait()
+        est.fit(X, y, task=task, sequence=sequence)
+        assert est.recognizer_.length == expected
+
+
+def test_recognizer_window_is_validated():
+    X, y, task, sequence = make_gait()
+    for bad in (0, "half", 2.5):
+        with pytest.raises(ValueError, match="recognizer_window"):
+            incremental(recognizer_window=bad).fit(X, y, task=task, sequence=sequence)
