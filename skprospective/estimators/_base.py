@@ -170,10 +170,11 @@ BASE_PARAMETERS = """\
         summary mixes less of the previous activity just after a change of mode.
         ``"auto"``: half the window (16 of the default 32), or the whole window when
         ``window`` is below 4. None: one summary of the whole window (the setting before
-        this parameter). On the same recogniser training windows, 16 of 32 raised the
-        steady-state accuracy on OpenCap (+0.010, 5 of 5 seeds) and CMU (to 1.000) and
-        cut false switches on EPIC and Hamner, at −0.013 per window on EPIC's
-        neighbouring speeds (``benchmarks/recognizer_training/results.md``).
+        this parameter). ``benchmarks/recognizer_training/results.md`` compares the
+        lengths on the same recogniser training windows of every shared dataset (half
+        the window is better on the OpenCap activities and CMU modes, slightly worse per
+        window on EPIC's neighbouring treadmill speeds), and
+        ``benchmarks/task_free/results.md`` on the task-free streams.
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's

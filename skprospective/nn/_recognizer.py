@@ -149,8 +149,9 @@ def sliding_statistics(windows, length):
     minimum = -F.max_pool1d(-x, length, stride=1)
     maximum = F.max_pool1d(x, length, stride=1)
     newest = x[:, :, length - 1:]
-    return torch.cat([part.mean(dim=2) for part in (mean, sd, newest, minimum, maximum)],
-                     dim=1)
+    # One mean over the positions of all five (batch, 5 * n_features, positions): in the
+    # artifact one operation instead of five.
+    return torch.cat([mean, sd, newest, minimum, maximum], dim=1).mean(dim=2)
 
 
 class SummaryClassifier(nn.Module):
