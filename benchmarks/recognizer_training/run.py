@@ -10,7 +10,8 @@ those windows: the network loop's Adam (lr 1e-3, batch 256, at most 60 epochs, p
 ``recognizer_window``) and ``C=0.1``; and lbfgs on sub-windows of 8, 12 and 16 samples
 (``recognizer_window``: fitted on the newest L samples of each window, logits averaged
 over the window's sub-windows; 16, half the window, is the default ``"auto"``), some at
-``C=0.1`` and ``0.01``. Classes are weighted by inverse frequency throughout. Each is
+``C=0.1`` and ``0.01``, some averaged over the newest 16 to 24 samples only (a shorter
+span, prototyped here with :class:`Newest`: the estimators always span the window). Classes are weighted by inverse frequency throughout. Each is
 scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
 stitched twice into one stream, balanced accuracy on steady-state windows (more than
 0.3 s after a true change), and decisions over time (probability >= 0.8 for 0.1 s):
@@ -59,17 +60,25 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
                                    HERE.parents[2] / "shared" / "datasets"))
 THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
-#: Candidate -> (solver, recognizer_window L or None, lbfgs' C).
+#: Candidate -> (solver, recognizer_window L or None, lbfgs' C, span): the logits are
+#: averaged over the sub-windows inside the newest ``span`` samples of each window (32,
+#: the whole window, is what the estimator does; shorter spans are a prototype here).
 SOLVERS = {
-    "adam (60 epochs, whole window; the default before 20cbafa)": ("adam", None, 1.0),
-    "lbfgs, whole window (the default before recognizer_window)": ("lbfgs", None, 1.0),
-    "lbfgs, whole window, C=0.1": ("lbfgs", None, 0.1),
-    "lbfgs, sub-windows of 8": ("lbfgs", 8, 1.0),
-    "lbfgs, sub-windows of 12": ("lbfgs", 12, 1.0),
-    "lbfgs, sub-windows of 16 (the default: \"auto\", half the window)": ("lbfgs", 16, 1.0),
-    "lbfgs, sub-windows of 8, C=0.1": ("lbfgs", 8, 0.1),
-    "lbfgs, sub-windows of 12, C=0.1": ("lbfgs", 12, 0.1),
-    "lbfgs, sub-windows of 12, C=0.01": ("lbfgs", 12, 0.01),
+    "adam (60 epochs, whole window; the default before 20cbafa)": ("adam", None, 1.0, 32),
+    "lbfgs, whole window (the default before recognizer_window)": ("lbfgs", None, 1.0, 32),
+    "lbfgs, whole window, C=0.1": ("lbfgs", None, 0.1, 32),
+    "lbfgs, sub-windows of 8": ("lbfgs", 8, 1.0, 32),
+    "lbfgs, sub-windows of 12": ("lbfgs", 12, 1.0, 32),
+    "lbfgs, sub-windows of 16 (the default: \"auto\", half the window)": ("lbfgs", 16, 1.0,
+                                                                         32),
+    "lbfgs, sub-windows of 24": ("lbfgs", 24, 1.0, 32),
+    "lbfgs, sub-windows of 8, C=0.1": ("lbfgs", 8, 0.1, 32),
+    "lbfgs, sub-windows of 12, C=0.1": ("lbfgs", 12, 0.1, 32),
+    "lbfgs, sub-windows of 12, C=0.01": ("lbfgs", 12, 0.01, 32),
+    "lbfgs, sub-windows of 16 over the newest 24 samples": ("lbfgs", 16, 1.0, 24),
+    "lbfgs, sub-windows of 16 over the newest 20 samples": ("lbfgs", 16, 1.0, 20),
+    "lbfgs, sub-windows of 8 over the newest 16 samples": ("lbfgs", 8, 1.0, 16),
+    "lbfgs, one summary of the newest 16 samples": ("lbfgs", 16, 1.0, 16),
 }
 #: What every other candidate is compared with, cell by cell.
 DEFAULT = "lbfgs, whole window (the default before recognizer_window)"
@@ -104,7 +113,7 @@ def fit_estimator(stream, seed, max_epochs):
 def solve(estimator, windows, labels, candidate, seed):
     """A summary recogniser fitted on ``windows`` as ``candidate`` says (a key of
     :data:`SOLVERS`; class weights as the estimator's)."""
-    solver, length, C = SOLVERS[candidate]
+    solver, length, C, span = SOLVERS[candidate]
     n_tasks = len(estimator.tasks_)
     weight = class_weights(labels, n_tasks)
     torch.manual_seed(seed)
@@ -117,7 +126,20 @@ def solve(estimator, windows, labels, candidate, seed):
         train_module(module.out, {"input": inputs}, labels, optimizer="adam", lr=1e-3,
                      batch_size=256, max_epochs=60, patience=5,
                      criterion=nn.CrossEntropyLoss, criterion_params={"weight": weight})
-    return module.eval()
+    return Newest(module.eval(), span) if span < estimator.window else module.eval()
+
+
+class Newest(nn.Module):
+    """A recogniser that reads only the newest ``span`` samples of each window."""
+
+    reads_windows = True
+
+    def __init__(self, module, span):
+        super().__init__()
+        self.module, self.span, self.kind = module, span, module.kind
+
+    def forward(self, windows):
+        return self.module(windows[:, -self.span:])
 
 
 def score(estimator, module, stream, rate):
