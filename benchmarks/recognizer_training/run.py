@@ -6,20 +6,20 @@ per-channel window statistics. For each standard scenario and seed a
 recogniser after the last task (that task's windows and the replay samples of the
 earlier ones) are recorded, and every candidate of :data:`SOLVERS` is fitted on exactly
 those windows: the network loop's Adam (lr 1e-3, batch 256, at most 60 epochs, patience
-5; the default until 20cbafa); lbfgs on the whole window at ``C=1`` (the default until
-``recognizer_window``) and ``C=0.1``; and lbfgs on sub-windows of 8, 12 and 16 samples
+5; the default until 20cbafa); lbfgs on the whole window at ``C=1`` (the default) and
+``C=0.1``; and lbfgs on sub-windows of 8, 12, 16 and 24 samples
 (``recognizer_window``: fitted on the newest L samples of each window, logits averaged
-over the window's sub-windows; 16, half the window, is the default ``"auto"``), some at
+over the window's sub-windows; 16, half the window, is ``"auto"``), some at
 ``C=0.1`` and ``0.01``, some averaged over the newest 16 to 24 samples only (a shorter
-span, prototyped here with :class:`Newest`: the estimators always span the window). Classes are weighted by inverse frequency throughout. Each is
-scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
+span, prototyped here with :class:`Newest`: the estimators always span the window).
+Classes are weighted by inverse frequency throughout. Each is scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
 stitched twice into one stream, balanced accuracy on steady-state windows (more than
 0.3 s after a true change), and decisions over time (probability >= 0.8 for 0.1 s):
 accuracy, mean switch delay, false switches per minute.
 
 The regression is trained with ``max_epochs=1, min_steps=0``: the summary recogniser
-reads the scaled windows, not the network, and what it is handed (the windows, the replay buffer) does not
-depend on the regression's budget (the script checks this on the first cell against
+reads the scaled windows, not the network, and what it is handed (the windows, the
+replay buffer) does not depend on the regression's budget (the script checks this on the first cell against
 ``max_epochs=2``).
 
 Run: ``python benchmarks/recognizer_training/run.py [--seeds 5] [--datasets
@@ -65,12 +65,11 @@ THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
 #: the whole window, is what the estimator does; shorter spans are a prototype here).
 SOLVERS = {
     "adam (60 epochs, whole window; the default before 20cbafa)": ("adam", None, 1.0, 32),
-    "lbfgs, whole window (the default before recognizer_window)": ("lbfgs", None, 1.0, 32),
+    "lbfgs, whole window (the default)": ("lbfgs", None, 1.0, 32),
     "lbfgs, whole window, C=0.1": ("lbfgs", None, 0.1, 32),
     "lbfgs, sub-windows of 8": ("lbfgs", 8, 1.0, 32),
     "lbfgs, sub-windows of 12": ("lbfgs", 12, 1.0, 32),
-    "lbfgs, sub-windows of 16 (the default: \"auto\", half the window)": ("lbfgs", 16, 1.0,
-                                                                         32),
+    "lbfgs, sub-windows of 16 (\"auto\": half the window)": ("lbfgs", 16, 1.0, 32),
     "lbfgs, sub-windows of 24": ("lbfgs", 24, 1.0, 32),
     "lbfgs, sub-windows of 8, C=0.1": ("lbfgs", 8, 0.1, 32),
     "lbfgs, sub-windows of 12, C=0.1": ("lbfgs", 12, 0.1, 32),
@@ -81,7 +80,7 @@ SOLVERS = {
     "lbfgs, one summary of the newest 16 samples": ("lbfgs", 16, 1.0, 16),
 }
 #: What every other candidate is compared with, cell by cell.
-DEFAULT = "lbfgs, whole window (the default before recognizer_window)"
+DEFAULT = "lbfgs, whole window (the default)"
 
 
 class RecordHandover:
@@ -187,7 +186,7 @@ def render(results):
              f">= {THRESHOLD} for {DWELL} s; steady state: more than {STEADY} s after a true "
              "change. Mean ± sd over seeds of the mean over the dataset's streams (Hamner: "
              "7 subjects). Δ: steady-state accuracy minus that "
-             "(seed and stream) of the whole-window lbfgs, mean, cells where it is "
+             "(seed and stream) of the default, the whole-window lbfgs: mean, cells where it is "
              "higher, and the Wilcoxon signed-rank p over cells.", "",
              "| dataset | candidate | " + " | ".join(t for _, t in METRICS) + " | Δ steady, "
              "higher in, p |", "|---|---|" + "---|" * (len(METRICS) + 1)]

@@ -217,7 +217,7 @@ def sub_window_table(frame):
     lines = ["", "## Summary sub-windows (`recognizer_window`, same models)", "",
              "Per cell, the summary recogniser refitted on the very windows and labels its "
              "model's last recogniser learned from, with `recognizer_window` L (– : one "
-             "summary of the whole window; the default `\"auto\"` is 16 of the 32 "
+             "summary of the whole window, the default; `\"auto\"` is 16 of the 32 "
              "samples); decisions as above. "
              "Mean ± sd over seeds (and subjects); Δ: steady-state accuracy minus the "
              "whole window's in the same cell, with the Wilcoxon signed-rank p over cells.",

@@ -2,9 +2,9 @@
 
 Models: ``TaskIncrementalRegressor`` (TCN, window 32) on the bundled OpenCap activities,
 the seven tasks of ``skprospective demo`` in order, one epoch per task (latency depends on
-the architecture, not on the fit), once per recogniser kind (``summary``, the default, which
-averages sub-windows of 16 samples; ``summary/none``, one summary of the whole window,
-``recognizer_window=None``; and ``features``). One ONNX artifact without recogniser (``export_model(recognizer=False)``)
+the architecture, not on the fit), once per recogniser kind (``summary``, the default;
+``summary/16``, the summary averaged over sub-windows of 16 samples,
+``recognizer_window=16``; and ``features``). One ONNX artifact without recogniser (``export_model(recognizer=False)``)
 and one with each kind's; one thread.
 
 Variants, interleaved in rounds (the order reversed every other round) so that load from
@@ -37,9 +37,8 @@ TASKS = ["walking", "walking_toe_in", "walking_toe_out", "walking_trunk_sway",
          "sit_to_stand", "squat", "drop_jump"]
 
 
-#: Recognisers measured, the default first ("summary": recognizer_window="auto", 16 of
-#: the 32 samples); "summary/none": one summary of the whole window.
-KINDS = ("summary", "summary/none", "features")
+#: Recognisers measured, the default first; "summary/16": recognizer_window=16.
+KINDS = ("summary", "summary/16", "features")
 #: ModeSwitcher(period=) of the periodic variants: seconds between two recognitions.
 PERIOD = 0.05
 
@@ -55,8 +54,7 @@ def fitted_model(kind):
     recognizer, _, length = kind.partition("/")
     est = TaskIncrementalRegressor(window=32, max_epochs=1, recognizer_epochs=5,
                                    recognizer=recognizer,
-                                   recognizer_window=(None if length == "none" else
-                                                      int(length) if length else "auto"),
+                                   recognizer_window=int(length) if length else None,
                                    random_state=0)
     for label in tqdm(TASKS, desc=f"fitting ({kind} recogniser)", unit="task"):
         rows = task == label

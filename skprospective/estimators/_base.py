@@ -161,20 +161,21 @@ BASE_PARAMETERS = """\
         unsure (accuracy 0.72) on two modes that one sensor's level tells apart, where 60
         reached 1.0
         (``tests/evaluation/test_task_free.py`` is that stream).
-    recognizer_window : int, "auto" or None, default="auto"
+    recognizer_window : int, "auto" or None, default=None
         Samples per summary of the ``"summary"`` recogniser (the other kinds ignore it).
-        An int ``L`` below ``window``: the logistic regression is fitted on the newest
-        ``L`` samples of each training window, and a window's logits are the mean of
-        those of its ``window - L + 1`` sub-windows of ``L`` samples
-        (``SummaryClassifier(length=L)``): the evidence still spans the window, but each
-        summary mixes less of the previous activity just after a change of mode.
-        ``"auto"``: half the window (16 of the default 32), or the whole window when
-        ``window`` is below 4. None: one summary of the whole window (the setting before
-        this parameter). ``benchmarks/recognizer_training/results.md`` compares the
-        lengths on the same recogniser training windows of every shared dataset (half
-        the window is better on the OpenCap activities and CMU modes, slightly worse per
-        window on EPIC's neighbouring treadmill speeds), and
-        ``benchmarks/task_free/results.md`` on the task-free streams.
+        None: one summary of the whole ``window``. An int ``L`` below ``window``: the
+        logistic regression is fitted on the newest ``L`` samples of each training
+        window, and a window's logits are the mean of those of its ``window - L + 1``
+        sub-windows of ``L`` samples (``SummaryClassifier(length=L)``): the evidence
+        still spans the window, but each summary mixes less of the previous activity
+        just after a change of mode. ``"auto"``: half the window (16 of the default
+        32), or the whole window when ``window`` is below 4. A trade-off, not a free
+        gain: ``benchmarks/recognizer_training/results.md`` compares the lengths on the
+        same recogniser training windows of every shared dataset (half the window
+        recognises the OpenCap activities and the CMU modes better in steady state, and
+        switches sooner on CMU; it recognises EPIC's neighbouring treadmill speeds
+        slightly worse and switches later there), ``benchmarks/task_free/results.md``
+        on the task-free streams (where it also costs the soft-blended R² a little).
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's
@@ -315,7 +316,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         random_state=None,
         recognizer="summary",
         recognizer_epochs=60,
-        recognizer_window="auto",
+        recognizer_window=None,
         n_threads="auto",
         verbose=0,
     ):
