@@ -1,0 +1,59 @@
+"""The task-free and recogniser benchmarks compare recognisers on the very windows the
+model's own recogniser learned from: a refit of the model's own setting reproduces it,
+and the model is left as it was."""
+
+import numpy as np
+import pytest
+import torch
+from sklearn.metrics import balanced_accuracy_score
+
+from skprospective.evaluation import steady_state_mask, stitch_stream, task_stream
+from skprospective.metrics import r2
+from tests.benchmarks.helpers import load_script
+from tests.deploy.test_task_free_streaming import two_modes
+
+RATE = 100.0
+
+
+@pytest.fixture(scope="module")
+def stream():
+    (X_walk, y_walk), (X_fast, y_fast) = two_modes()
+    X = np.vstack([X_walk, X_fast[:400]])
+    y = np.vstack([y_walk, y_fast[:400]])
+    return task_stream(X, y, np.repeat(["walk", "fast"], [len(X_walk), 400]))
+
+
+def test_sub_window_rows_refit_the_models_own_recogniser(stream):
+    script = load_script("task_free")
+    model = script.RecordingRegressor(window=8, max_epochs=1, min_steps=0, random_state=0)
+    script._fit(model, stream)
+    own = model.predict_task_proba(stitch_stream(stream)[0])
+    X, y, task = stitch_stream(stream, repeats=2)
+    steady = steady_state_mask(task, RATE, after=0.3)
+    rows = script.sub_window_rows(model, X, y, task, RATE, steady)
+    assert [r["length"] for r in rows] == list(script.SUB_WINDOWS)
+    # The model keeps its own recogniser and setting.
+    assert model.recognizer_window is None and model.recognizer_.length is None
+    np.testing.assert_array_equal(model.predict_task_proba(stitch_stream(stream)[0]), own)
+    # The whole-window refit is the model's recogniser: same windows, labels and seed.
+    proba = model.predict_task_proba(X)
+    per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
+    expected = balanced_accuracy_score(task[steady].astype(str), per_window[steady].astype(str))
+    assert rows[0]["steady_accuracy"] == pytest.approx(expected, abs=1e-12)
+    assert rows[0]["r2_soft"] == pytest.approx(r2(y, model.predict(X, task="soft")),
+                                               abs=1e-9)
+
+
+def test_newest_reads_only_the_newest_samples():
+    script = load_script("recognizer_training")
+    from skprospective.nn import SummaryClassifier
+
+    inner = SummaryClassifier(2, 3, length=4)
+    inner.kind = "summary"
+    windows = torch.randn(5, 12, 2)
+    newest = script.Newest(inner.eval(), 6)
+    changed = windows.clone()
+    changed[:, :6] = 100.0  # older than the span: must not matter
+    torch.testing.assert_close(newest(changed), newest(windows))
+    torch.testing.assert_close(newest(windows), inner(windows[:, -6:]))
+    assert newest.kind == "summary" and newest.reads_windows
