@@ -1,7 +1,6 @@
 """Mode recognisers: which task (locomotion mode) a causal window comes from."""
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from ._tcn import TCNBackbone
@@ -121,9 +120,10 @@ def sliding_statistics(windows, length):
     """:func:`window_statistics` of every ``length``-sample sub-window, averaged over them.
 
     The ``window - length + 1`` sub-windows end at each position of the window from
-    ``length - 1`` on. Pooling operations only (one pass each, and plain ONNX operators).
-    The sd is taken as ``sqrt(E[x^2] - E[x]^2)``, which agrees with the centred form up
-    to float32 rounding on scaled windows.
+    ``length - 1`` on. They are gathered with one constant index (in an artifact: one
+    ``Gather``, then the same reductions as the whole window's); onnxruntime's 1-D
+    pooling operators cost several times as much at this size
+    (``benchmarks/task_free_latency/results.md``).
 
     Parameters
     ----------
@@ -139,19 +139,18 @@ def sliding_statistics(windows, length):
     --------
     >>> import torch
     >>> windows = torch.randn(2, 6, 3)
-    >>> torch.allclose(sliding_statistics(windows, 6), window_statistics(windows), atol=1e-5)
+    >>> torch.allclose(sliding_statistics(windows, 6), window_statistics(windows), atol=1e-6)
     True
     """
-    x = windows.transpose(1, 2)  # (batch, n_features, window): pooling runs over time
-    mean = F.avg_pool1d(x, length, stride=1)
-    sd = torch.sqrt((F.avg_pool1d(x * x, length, stride=1) - mean * mean).clamp(min=0.0)
-                    + 1e-6)
-    minimum = -F.max_pool1d(-x, length, stride=1)
-    maximum = F.max_pool1d(x, length, stride=1)
-    newest = x[:, :, length - 1:]
-    # One mean over the positions of all five (batch, 5 * n_features, positions): in the
-    # artifact one operation instead of five.
-    return torch.cat([mean, sd, newest, minimum, maximum], dim=1).mean(dim=2)
+    positions = windows.shape[1] - length + 1
+    index = torch.arange(length)[None, :] + torch.arange(positions)[:, None]
+    sub = windows[:, index]  # (batch, positions, length, n_features)
+    mean = sub.mean(dim=2)
+    centred = sub - mean[:, :, None]
+    sd = torch.sqrt((centred * centred).mean(dim=2) + 1e-6)
+    stats = torch.cat([mean, sd, sub[:, :, length - 1], sub.amin(dim=2), sub.amax(dim=2)],
+                      dim=2)  # (batch, positions, 5 * n_features)
+    return stats.mean(dim=1)
 
 
 class SummaryClassifier(nn.Module):
