@@ -219,7 +219,8 @@ def sub_window_table(frame):
              "model's last recogniser learned from, with `recognizer_window` L (– : one "
              "summary of the whole window, the default; `\"auto\"` is 16 of the 32 "
              "samples); decisions as above. "
-             "Mean ± sd over seeds (and subjects); Δ: steady-state accuracy minus the "
+             "Mean ± sd over cells (seeds; on Hamner seeds × subjects); Δ: steady-state "
+             "accuracy minus the "
              "whole window's in the same cell, with the Wilcoxon signed-rank p over cells.",
              "", "| dataset | L | cells | steady-state accuracy | Δ steady (p) | accuracy "
              "(switched) | switch delay s | false switches / min | R² auto | R² switched "
