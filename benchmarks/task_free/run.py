@@ -330,10 +330,15 @@ def main(argv=None):
                 results["records"] = keep + sorted(
                     new, key=lambda r: (r["dataset"], r["stream"], r["seed"]))
                 path.write_text(json.dumps(results, indent=1) + "\n")
-        # A run whose datasets were all run again describes no record any more.
+        # A run whose datasets were all run again, or whose records were all replaced
+        # (over several later runs), describes no record any more.
+        described = {(rec["revision"], rec["dataset"], rec.get("recognizer", "features"))
+                     for rec in results["records"]}
         results["runs"] = [r for r in results["runs"]
                            if not (set(r["datasets"].split(",")) <= set(datasets)
-                                   and r.get("recognizer", "features") == args.recognizer)]
+                                   and r.get("recognizer", "features") == args.recognizer)
+                           and any((r["revision"], d, r.get("recognizer", "features"))
+                                   in described for d in r["datasets"].split(","))]
         results["runs"].append({"revision": revision, "recognizer": args.recognizer, "date": time.strftime("%Y-%m-%d %H:%M"),
                                 "datasets": ",".join(datasets), "seeds": args.seeds,
                                 "overrides": overrides, "environment": environment(),

@@ -166,9 +166,10 @@ class SummaryClassifier(nn.Module):
     With ``length``, the statistics are those of ``length``-sample sub-windows: the model
     is fitted on the newest ``length`` samples of each training window, and a window's
     logits are the mean of its sub-windows' logits (the logits are affine in the
-    statistics, so that is the model applied to :func:`sliding_statistics`). Its softmax
-    is the normalised geometric mean of the sub-windows' probabilities: evidence pooled
-    over the whole window from summaries that each mix less of a previous activity.
+    statistics, so that is the model applied to the sub-windows' statistics averaged over
+    the window). Its softmax is the normalised geometric mean of the sub-windows'
+    probabilities: evidence pooled over the whole window from summaries that each mix
+    less of a previous activity.
 
     Parameters
     ----------
@@ -203,7 +204,19 @@ class SummaryClassifier(nn.Module):
         self.out = nn.Linear(5 * n_features, n_tasks)
 
     def statistics(self, windows):
-        """The (unstandardised) statistics the linear layer reads, ``(batch, 5 * n_features)``."""
+        """The statistics the linear layer reads, before standardisation.
+
+        Parameters
+        ----------
+        windows : Tensor of shape (batch, window, n_features)
+            Scaled causal windows.
+
+        Returns
+        -------
+        statistics : Tensor of shape (batch, 5 * n_features)
+            Those of the whole window, or with ``length`` the mean of those of its
+            sub-windows.
+        """
         return summary_statistics(windows, self.length)
 
     def fit_scaling(self, windows, batch=4096):
