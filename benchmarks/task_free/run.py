@@ -80,14 +80,10 @@ def sub_window_rows(model, X, y, task, rate, steady):
         for length in SUB_WINDOWS:
             model.recognizer_window = length
             model.recognizer_ = fit_recognizer(model, windows, labels, seed + 104729)
-            proba = model.predict_task_proba(X)
-            per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
-            switched = decide_modes(proba, model.tasks_, rate, threshold=THRESHOLD,
-                                    dwell=DWELL)
+            per_window, switched, steady_accuracy = recognition(
+                model, model.predict_task_proba(X), task, rate, steady)
             m = mode_metrics(task, switched, rate, labels=list(model.tasks_))
-            rows.append({"length": length,
-                         "steady_accuracy": balanced_accuracy_score(
-                             task[steady].astype(str), per_window[steady].astype(str)),
+            rows.append({"length": length, "steady_accuracy": steady_accuracy,
                          "switched_accuracy": m["balanced_accuracy"],
                          "switched_delay": m["mean_switch_delay"],
                          "switched_false_per_min": m["false_switches_per_minute"],
@@ -97,6 +93,26 @@ def sub_window_rows(model, X, y, task, rate, steady):
     finally:
         model.recognizer_window, model.recognizer_ = original
     return rows
+
+
+def recognition(model, proba, task, rate, steady):
+    """The per-window and the switched (:data:`THRESHOLD`, :data:`DWELL`) modes of
+    ``proba``, and the per-window balanced accuracy on the ``steady`` samples."""
+    per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
+    switched = decide_modes(proba, model.tasks_, rate, threshold=THRESHOLD, dwell=DWELL)
+    accuracy = balanced_accuracy_score(task[steady].astype(str),
+                                       per_window[steady].astype(str))
+    return per_window, switched, accuracy
+
+
+def nested_rows(frame, column, keys):
+    """One row per entry of each record's list ``column``, beside the record's ``keys``
+    (name -> value when the record lacks it)."""
+    if not len(frame) or column not in frame:
+        return []
+    return [{**{k: r.get(k, default) for k, default in keys.items()}, **entry}
+            for r in frame.to_dict(orient="records") if isinstance(r.get(column), list)
+            for entry in r[column]]
 
 
 def _fit(estimator, stream):
@@ -114,13 +130,10 @@ def cell(dataset, stream_name, stream, seed, overrides):
     seconds = time.perf_counter() - start
     X, y, task = stitch_stream(stream, repeats=2)
     proba = model.predict_task_proba(X)
-    per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
-    switched = decide_modes(proba, model.tasks_, rate, threshold=THRESHOLD, dwell=DWELL)
     steady = steady_state_mask(task, rate, after=STEADY)
+    per_window, switched, steady_accuracy = recognition(model, proba, task, rate, steady)
     row = {"dataset": dataset, "stream": stream_name, "seed": seed, "fit_seconds": seconds,
-           "minutes": len(task) / rate / 60,
-           "steady_accuracy": balanced_accuracy_score(task[steady].astype(str),
-                                                      per_window[steady].astype(str))}
+           "minutes": len(task) / rate / 60, "steady_accuracy": steady_accuracy}
     for name, decided in (("auto", per_window), ("switched", switched)):
         m = mode_metrics(task, decided, rate, labels=list(model.tasks_))
         row.update({f"{name}_accuracy": m["balanced_accuracy"],
@@ -202,12 +215,8 @@ def sub_window_table(frame):
     """Each summary sub-window length against the whole window, paired per cell."""
     from scipy.stats import wilcoxon
 
-    if not len(frame) or "sub_windows" not in frame:
-        return []
-    rows = [{"dataset": r["dataset"], "stream": r["stream"], "seed": r["seed"],
-             "revision": r["revision"], **d}
-            for r in frame.to_dict(orient="records") if isinstance(r.get("sub_windows"), list)
-            for d in r["sub_windows"]]
+    rows = nested_rows(frame, "sub_windows", dict.fromkeys(
+        ["dataset", "stream", "seed", "revision"]))
     if not rows:
         return []
     table = pd.DataFrame(rows)
@@ -247,12 +256,8 @@ def sub_window_table(frame):
 
 def decision_table(frame):
     """Switched accuracy, delay, false switches and R² per decision setting and dataset."""
-    if not len(frame) or "decisions" not in frame:
-        return []
-    rows = [{"dataset": r["dataset"], "recognizer": r.get("recognizer", "features"),
-             "seed": r["seed"], **d}
-            for r in frame.to_dict(orient="records") if isinstance(r.get("decisions"), list)
-            for d in r["decisions"]]
+    rows = nested_rows(frame, "decisions",
+                       {"dataset": None, "recognizer": "features", "seed": None})
     if not rows:
         return []
     table = pd.DataFrame(rows)

@@ -37,13 +37,11 @@ def summary_length(estimator):
     return None if length is None or length >= estimator.window else int(length)
 
 
-def new_recognizer(estimator, kind, n_tasks, length="estimator"):
+def new_recognizer(estimator, kind, n_tasks, length=None):
     """An untrained recogniser of ``kind`` for a fitted estimator's shapes (``module.kind``
     set): what :func:`fit_recognizer` trains and what a loaded model's weights go into.
-    ``length``: a summary recogniser's sub-window (``"estimator"``: from
-    ``recognizer_window``; a loaded model passes the one it was saved with)."""
+    ``length``: a summary recogniser's sub-window (None: the whole window)."""
     if kind == "summary":
-        length = summary_length(estimator) if length == "estimator" else length
         module = SummaryClassifier(estimator.n_features_in_, n_tasks, length=length)
     elif kind == "windows":
         module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
@@ -75,7 +73,7 @@ def fit_recognizer(estimator, windows, labels, seed):
     weight = class_weights(labels, n_tasks)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        module = new_recognizer(estimator, kind, n_tasks)
+        module = new_recognizer(estimator, kind, n_tasks, length=summary_length(estimator))
         if kind == "summary":
             # The statistics have no parameters: compute them once and solve the convex
             # problem to its optimum (Adam's 60 epochs stopped far from it).

@@ -1,5 +1,7 @@
 """Mode recognisers: which task (locomotion mode) a causal window comes from."""
 
+import functools
+
 import torch
 from torch import nn
 
@@ -116,6 +118,15 @@ def window_statistics(windows):
                      dim=1)
 
 
+@functools.lru_cache(maxsize=8)
+def _sub_window_index(length, window):
+    """Row ``j`` holds the positions ``j ... j + length - 1`` of sub-window ``j`` (built
+    once per shape: a streaming step asks for it every sample)."""
+    positions = window - length + 1
+    with torch.inference_mode(False):  # a plain tensor, usable outside inference mode too
+        return torch.arange(length)[None, :] + torch.arange(positions)[:, None]
+
+
 def sliding_statistics(windows, length):
     """:func:`window_statistics` of every ``length``-sample sub-window, averaged over them.
 
@@ -142,15 +153,23 @@ def sliding_statistics(windows, length):
     >>> torch.allclose(sliding_statistics(windows, 6), window_statistics(windows), atol=1e-6)
     True
     """
-    positions = windows.shape[1] - length + 1
-    index = torch.arange(length)[None, :] + torch.arange(positions)[:, None]
-    sub = windows[:, index]  # (batch, positions, length, n_features)
+    sub = windows[:, _sub_window_index(length, windows.shape[1])]
+    # sub: (batch, positions, length, n_features)
     mean = sub.mean(dim=2)
     centred = sub - mean[:, :, None]
     sd = torch.sqrt((centred * centred).mean(dim=2) + 1e-6)
     stats = torch.cat([mean, sd, sub[:, :, length - 1], sub.amin(dim=2), sub.amax(dim=2)],
                       dim=2)  # (batch, positions, 5 * n_features)
     return stats.mean(dim=1)
+
+
+def summary_statistics(windows, length=None):
+    """What a :class:`SummaryClassifier` of sub-window ``length`` summarises of ``windows``:
+    :func:`window_statistics` of the whole window (``length`` None, or not shorter than
+    the window), else :func:`sliding_statistics`."""
+    if length is None or length >= windows.shape[1]:
+        return window_statistics(windows)
+    return sliding_statistics(windows, length)
 
 
 class SummaryClassifier(nn.Module):
@@ -203,22 +222,6 @@ class SummaryClassifier(nn.Module):
         self.register_buffer("stat_scale", torch.ones(5 * n_features))
         self.out = nn.Linear(5 * n_features, n_tasks)
 
-    def statistics(self, windows):
-        """The statistics the linear layer reads, before standardisation.
-
-        Parameters
-        ----------
-        windows : Tensor of shape (batch, window, n_features)
-            Scaled causal windows.
-
-        Returns
-        -------
-        statistics : Tensor of shape (batch, 5 * n_features)
-            Those of the whole window, or with ``length`` the mean of those of its
-            sub-windows.
-        """
-        return summary_statistics(windows, self.length)
-
     def fit_scaling(self, windows, batch=4096):
         """Standardise the statistics by their mean and sd over ``windows``.
 
@@ -259,16 +262,8 @@ class SummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_tasks)
             Unnormalised log-probabilities of each task.
         """
-        return self.out((self.statistics(windows) - self.stat_mean) / self.stat_scale)
-
-
-def summary_statistics(windows, length=None):
-    """What a :class:`SummaryClassifier` of sub-window ``length`` summarises of ``windows``:
-    :func:`window_statistics` of the whole window (``length`` None, or not shorter than
-    the window), else :func:`sliding_statistics`."""
-    if length is None or length >= windows.shape[1]:
-        return window_statistics(windows)
-    return sliding_statistics(windows, length)
+        return self.out((summary_statistics(windows, self.length) - self.stat_mean)
+                        / self.stat_scale)
 
 
 class FoldedSummaryClassifier(nn.Module):
@@ -332,7 +327,7 @@ class FoldedSummaryClassifier(nn.Module):
             Unnormalised log-probabilities of the kept tasks.
         """
         if self.length is not None and self.length < windows.shape[1]:
-            flat = sliding_statistics(windows, self.length)
+            flat = summary_statistics(windows, self.length)
         else:
             length = windows.shape[1]
             mean = windows.mean(dim=1, keepdim=True)
