@@ -1,7 +1,5 @@
 """Mode recognisers: which task (locomotion mode) a causal window comes from."""
 
-import functools
-
 import torch
 from torch import nn
 
@@ -118,13 +116,25 @@ def window_statistics(windows):
                      dim=1)
 
 
-@functools.lru_cache(maxsize=8)
+#: (length, window) -> the sub-window index of :func:`_sub_window_index`.
+_SUB_WINDOW_INDEX = {}
+
+
 def _sub_window_index(length, window):
-    """Row ``j`` holds the positions ``j ... j + length - 1`` of sub-window ``j`` (built
-    once per shape: a streaming step asks for it every sample)."""
-    positions = window - length + 1
-    with torch.inference_mode(False):  # a plain tensor, usable outside inference mode too
-        return torch.arange(length)[None, :] + torch.arange(positions)[:, None]
+    """Row ``j`` holds the positions ``j ... j + length - 1`` of sub-window ``j``.
+
+    Built once per shape (a streaming step asks for it every sample), but only a plain
+    tensor is kept: inside ``torch.export`` or an ONNX export ``arange`` returns the
+    tracer's fake tensor, which eager calls after the export must not reuse.
+    """
+    index = _SUB_WINDOW_INDEX.get((length, window))
+    if index is None:
+        positions = window - length + 1
+        with torch.inference_mode(False):  # a plain tensor, usable outside inference mode too
+            index = torch.arange(length)[None, :] + torch.arange(positions)[:, None]
+        if type(index) is torch.Tensor:
+            _SUB_WINDOW_INDEX[(length, window)] = index
+    return index
 
 
 def sliding_statistics(windows, length):

@@ -3,6 +3,7 @@ every runtime (eager, onnxruntime, torch.export), and the mode on the CAN frame.
 
 import numpy as np
 import pytest
+import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -433,3 +434,24 @@ def test_a_sub_window_recogniser_exports_saves_and_loads(stitched, tmp_path):
     assert old.recognizer_window is None and old.recognizer_.length is None
     np.testing.assert_array_equal(old.predict_task_proba(stitched),
                                   whole.predict_task_proba(stitched))
+
+
+@pytest.mark.parametrize("format", ["onnx", "pt2"])
+def test_a_sub_window_recogniser_streams_eagerly_after_its_first_call_was_an_export(
+        stitched, tmp_path, format):
+    """The sub-window index is cached per shape; when the first call that needs it is
+    traced by an export, the tracer's fake tensor must not be kept for eager calls."""
+    from skprospective.nn import _recognizer
+
+    (X_walk, y_walk), (X_fast, y_fast) = two_modes()
+    est = incremental(recognizer_window=3)
+    est.partial_fit(X_walk[:300], y_walk[:300], task="walk")
+    est.partial_fit(X_fast[:300], y_fast[:300], task="fast")
+    _recognizer._SUB_WINDOW_INDEX.clear()
+    export_model(est, tmp_path / f"m.{format}", sampling_rate=RATE, format=format)
+    assert all(type(index) is torch.Tensor for index in _recognizer._SUB_WINDOW_INDEX.values())
+    proba = est.predict_task_proba(stitched)
+    stream = StreamingPredictor(est, task="auto", switcher=SWITCHING)
+    streamed = [stream.step(x) for x in stitched[:40]]
+    assert np.all(np.isfinite(streamed))
+    assert stream.confidence == pytest.approx(proba[39, stream.mode_index], abs=1e-5)
