@@ -15,7 +15,10 @@ span, prototyped here with :class:`Newest`: the estimators always span the windo
 Classes are weighted by inverse frequency throughout. Each is scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
 stitched twice into one stream, balanced accuracy on steady-state windows (more than
 0.3 s after a true change), and decisions over time (probability >= 0.8 for 0.1 s):
-accuracy, mean switch delay, false switches per minute.
+accuracy, mean switch delay, false switches per minute of the stream and, of them, those
+in steady locomotion per minute of it (the target's measure: a wrong mode on the way to
+the new one, just after a true change, is a transition error). The candidates of
+:data:`SHORTLIST` are also decided at every threshold and dwell of :data:`DECISIONS`.
 
 The regression is trained with ``max_epochs=1, min_steps=0``: the summary recogniser
 reads the scaled windows, not the network, and what it is handed (the windows, the
@@ -60,6 +63,9 @@ HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
                                    HERE.parents[2] / "shared" / "datasets"))
 THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
+#: Other decision settings (threshold, dwell s) scored on the same probabilities, for the
+#: candidates of :data:`SHORTLIST`.
+DECISIONS = [(t, d) for t in (0.5, 0.6, 0.7, 0.8) for d in (0.05, 0.1, 0.2)]
 #: Candidate -> (solver, recognizer_window L or None, lbfgs' C, span): the logits are
 #: averaged over the sub-windows inside the newest ``span`` samples of each window (32,
 #: the whole window, is what the estimator does; shorter spans are a prototype here).
@@ -81,6 +87,10 @@ SOLVERS = {
 }
 #: What every other candidate is compared with, cell by cell.
 DEFAULT = "lbfgs, whole window (the default)"
+#: Candidates whose decisions are also scored at every setting of :data:`DECISIONS`.
+SHORTLIST = [DEFAULT, "lbfgs, sub-windows of 16 (\"auto\": half the window)",
+             "lbfgs, sub-windows of 12, C=0.01",
+             "lbfgs, sub-windows of 8 over the newest 16 samples"]
 
 
 class RecordHandover:
@@ -141,7 +151,9 @@ class Newest(nn.Module):
         return self.module(windows[:, -self.span:])
 
 
-def score(estimator, module, stream, rate):
+def score(estimator, module, stream, rate, decisions=()):
+    """Per-window and switched scores of ``module`` as the estimator's recogniser; with
+    ``decisions`` ((threshold, dwell) pairs) also the switched scores of each."""
     X, _, task = stitch_stream(stream, repeats=2)
     own, estimator.recognizer_ = estimator.recognizer_, module
     try:
@@ -151,12 +163,19 @@ def score(estimator, module, stream, rate):
     labels = list(estimator.tasks_)
     per_window = np.array(labels, dtype=object)[proba.argmax(axis=1)]
     steady = steady_state_mask(task, rate, after=STEADY)
-    switched = decide_modes(proba, labels, rate, threshold=THRESHOLD, dwell=DWELL)
-    m = mode_metrics(task, switched, rate, labels=labels)
+
+    def switched(threshold, dwell):
+        decided = decide_modes(proba, labels, rate, threshold=threshold, dwell=dwell)
+        m = mode_metrics(task, decided, rate, labels=labels, steady_after=STEADY)
+        return {"switched_accuracy": m["balanced_accuracy"], "delay": m["mean_switch_delay"],
+                "false_per_min": m["false_switches_per_minute"],
+                "steady_false_per_min": m["steady_false_switches_per_minute"]}
+
     return {"steady_accuracy": balanced_accuracy_score(task[steady].astype(str),
                                                        per_window[steady].astype(str)),
-            "switched_accuracy": m["balanced_accuracy"], "delay": m["mean_switch_delay"],
-            "false_per_min": m["false_switches_per_minute"]}
+            **switched(THRESHOLD, DWELL),
+            "decisions": [{"threshold": t, "dwell": d, **switched(t, d)}
+                          for t, d in decisions]}
 
 
 def check_handover_is_budget_free(stream, seed):
@@ -169,7 +188,9 @@ def check_handover_is_budget_free(stream, seed):
 
 METRICS = [("steady_accuracy", "steady-state accuracy (per window)"),
            ("switched_accuracy", "accuracy (switched)"), ("delay", "switch delay s"),
-           ("false_per_min", "false switches / min"), ("solve_seconds", "solver seconds")]
+           ("false_per_min", "false switches / min"),
+           ("steady_false_per_min", "of them in steady locomotion, per min of it"),
+           ("solve_seconds", "solver seconds")]
 
 
 def render(results):
@@ -192,14 +213,15 @@ def render(results):
              "higher in, p |", "|---|---|" + "---|" * (len(METRICS) + 1)]
     for dataset in dict.fromkeys(frame["dataset"]):
         part = frame[frame["dataset"] == dataset]
-        per_seed = part.groupby(["solver", "seed"])[[c for c, _ in METRICS]].mean()
+        present = [c for c, _ in METRICS if c in part]  # older records: fewer metrics
+        per_seed = part.groupby(["solver", "seed"])[present].mean()
         cells = part.set_index(["solver", "stream", "seed"])["steady_accuracy"]
         for solver in SOLVERS:
             if solver not in per_seed.index.get_level_values(0):
                 continue
             values = per_seed.loc[solver]
             row = [f"{values[c].mean():.3f} ± {values[c].std(ddof=1):.3f}"
-                   for c, _ in METRICS]
+                   if c in present else "–" for c, _ in METRICS]
             delta = ""
             if solver != DEFAULT:
                 diff = (cells.loc[solver] - cells.loc[DEFAULT]).dropna()
@@ -207,7 +229,45 @@ def render(results):
                 delta = (f"{diff.mean():+.3f}, {int((diff > 0).sum())} of {len(diff)}, "
                          f"p {p:.2g}")
             lines.append(f"| {dataset} | {solver} | " + " | ".join(row) + f" | {delta} |")
+    lines += decision_table(frame)
     return "\n".join(lines) + "\n"
+
+
+def decision_table(frame):
+    """Delay and false switches of the :data:`SHORTLIST` at each decision setting."""
+    rows = [{"dataset": r["dataset"], "solver": r["solver"], "seed": r["seed"], **d}
+            for r in frame.to_dict(orient="records") for d in r.get("decisions") or []]
+    if not rows:
+        return []
+    table = pd.DataFrame(rows)
+    datasets = list(dict.fromkeys(table["dataset"]))
+    # Per seed first (the mean over a dataset's streams), then over seeds, as above.
+    means = (table.groupby(["solver", "threshold", "dwell", "dataset", "seed"])
+             [["delay", "steady_false_per_min", "false_per_min"]].mean()
+             .groupby(["solver", "threshold", "dwell", "dataset"]).mean())
+    lines = ["", "## Decision settings (same probabilities)", "",
+             "Switch delay s / false switches per minute of steady locomotion / all false "
+             "switches per minute (a wrong mode on the way to the new one, within "
+             f"{STEADY} s of a true change, counts only in the last), mean over seeds, for "
+             "each threshold and dwell of `decide_modes`; bold: both targets met (delay "
+             "≤ 0.3 s, ≤ 1 false switch per minute of steady locomotion).", "",
+             "| candidate | threshold | dwell s | " + " | ".join(datasets) + " |",
+             "|---|---|---|" + "---|" * len(datasets)]
+    for solver in SHORTLIST:
+        for threshold, dwell in DECISIONS:
+            cells = []
+            for dataset in datasets:
+                key = (solver, threshold, dwell, dataset)
+                if key not in means.index:
+                    cells.append("–")
+                    continue
+                r = means.loc[key]
+                text = (f"{r['delay']:.2f} / {r['steady_false_per_min']:.1f} / "
+                        f"{r['false_per_min']:.1f}")
+                met = r["delay"] <= 0.3 and r["steady_false_per_min"] <= 1
+                cells.append(f"**{text}**" if met else text)
+            lines.append(f"| {solver} | {threshold} | {dwell} | " + " | ".join(cells) + " |")
+    return lines
 
 
 def main(argv=None):
@@ -254,7 +314,8 @@ def main(argv=None):
                 records.append({"dataset": dataset, "stream": name, "seed": seed,
                                 "solver": solver, "solve_seconds": seconds,
                                 **score(estimator, module, stream,
-                                        BENCHMARKS[dataset].sampling_rate)})
+                                        BENCHMARKS[dataset].sampling_rate,
+                                        DECISIONS if solver in SHORTLIST else ())})
         results = {"meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d %H:%M"),
                             "seeds": args.seeds, "seconds": time.perf_counter() - start},
                    "records": records}

@@ -87,6 +87,8 @@ def sub_window_rows(model, X, y, task, rate, steady):
                          "switched_accuracy": m["balanced_accuracy"],
                          "switched_delay": m["mean_switch_delay"],
                          "switched_false_per_min": m["false_switches_per_minute"],
+                         "switched_steady_false_per_min":
+                             m["steady_false_switches_per_minute"],
                          "r2_auto": r2(y, model.predict(X, task=per_window)),
                          "r2_switched": r2(y, model.predict(X, task=switched)),
                          "r2_soft": r2(y, model.predict(X, task="soft"))})
@@ -139,7 +141,8 @@ def cell(dataset, stream_name, stream, seed, overrides):
         row.update({f"{name}_accuracy": m["balanced_accuracy"],
                     f"{name}_delay": m["mean_switch_delay"],
                     f"{name}_missed": m["missed_changes"],
-                    f"{name}_false_per_min": m["false_switches_per_minute"]})
+                    f"{name}_false_per_min": m["false_switches_per_minute"],
+                    f"{name}_steady_false_per_min": m["steady_false_switches_per_minute"]})
     # Other decision settings on the same probabilities (no retraining): the evidence for
     # the switcher's defaults.
     row["decisions"] = []
@@ -151,6 +154,8 @@ def cell(dataset, stream_name, stream, seed, overrides):
                                  "accuracy": m["balanced_accuracy"],
                                  "delay": m["mean_switch_delay"],
                                  "false_per_min": m["false_switches_per_minute"],
+                                 "steady_false_per_min":
+                                     m["steady_false_switches_per_minute"],
                                  "r2": r2(y, model.predict(X, task=decided))})
     row["recognizer_length"] = getattr(model.recognizer_, "length", None)
     row["sub_windows"] = (sub_window_rows(model, X, y, task, rate, steady)
@@ -168,6 +173,7 @@ COLUMNS = [("steady_accuracy", "steady-state accuracy (per window)"),
            ("switched_accuracy", "accuracy (switched)"),
            ("switched_delay", "switch delay s"),
            ("switched_false_per_min", "false switches / min"),
+           ("switched_steady_false_per_min", "of them in steady locomotion, per min of it"),
            ("r2_oracle", "R² oracle"), ("r2_switched", "R² switched"),
            ("r2_auto", "R² auto"), ("r2_soft", "R² soft"),
            ("r2_shared_head", "R² shared head")]
@@ -184,8 +190,11 @@ def render(results):
              f"Decisions over time: probability ≥ {THRESHOLD} for {DWELL} s. Steady state: "
              f"more than {STEADY} s after a true change. Mean ± sd over seeds (and subjects). "
              "Targets: steady-state accuracy ≥ 0.99 (OpenCap, CMU), delay ≤ 0.3 s, ≤ 1 "
-             "false switch per minute, R² switched within 0.02 of oracle and above shared "
-             "head.", "",
+             "false switch per minute of steady locomotion, R² switched within 0.02 of "
+             "oracle and above shared head. False switches / min counts every switch to a "
+             "wrong mode over the whole stream, also a wrong mode on the way to the new one "
+             f"within {STEADY} s of a true change; the next column only those in steady "
+             "locomotion, per minute of it (– : runs from before the column).", "",
              "| dataset | recogniser | seeds | " + " | ".join(t for _, t in COLUMNS) + " |",
              "|---|---|---|" + "---|" * len(COLUMNS)]
     if len(frame) and "recognizer" not in frame:
@@ -196,8 +205,10 @@ def render(results):
                 "features") == kind)] if len(frame) else frame
             if part.empty:
                 continue
-            per_seed = part.groupby("seed")[[c for c, _ in COLUMNS]].mean()
-            cells = [f"{per_seed[c].mean():.3f} ± {per_seed[c].std(ddof=1):.3f}"
+            per_seed = part.reindex(columns=["seed", *(c for c, _ in COLUMNS)]).groupby(
+                "seed").mean()  # a metric older records lack is NaN: "–"
+            cells = ["–" if per_seed[c].isna().all() else
+                     f"{per_seed[c].mean():.3f} ± {per_seed[c].std(ddof=1):.3f}"
                      if len(per_seed) > 1 else f"{per_seed[c].mean():.3f}" for c, _ in COLUMNS]
             label = kind
             if kind == "summary":  # records before recognizer_window: the whole window

@@ -97,13 +97,15 @@ def steady_state_mask(task, sample_rate, *, after=0.3):
         raise ValueError(f"sample_rate must be positive, got {sample_rate}.")
     # Seconds since the start of the current task's stretch (the recording's start
     # counts as a change: its first windows are padded, not steady either).
-    since = np.zeros(len(task))
+    # Counted in samples, then divided once: a running sum of 1 / sample_rate drifts (at
+    # 100 Hz thirty steps of 0.01 exceed 0.3).
+    count = np.zeros(len(task), dtype=np.int64)
     for i in range(1, len(task)):
-        since[i] = 0 if task[i] != task[i - 1] else since[i - 1] + 1 / sample_rate
-    return since > after
+        count[i] = 0 if task[i] != task[i - 1] else count[i - 1] + 1
+    return count / sample_rate > after
 
 
-def mode_metrics(true, decided, sample_rate, *, labels=None):
+def mode_metrics(true, decided, sample_rate, *, labels=None, steady_after=0.3):
     """How well decided modes follow the true ones: accuracy, delay, false switches.
 
     Parameters
@@ -117,6 +119,10 @@ def mode_metrics(true, decided, sample_rate, *, labels=None):
         Samples per second.
     labels : list, default=None
         Row/column order of the confusion matrix; None sorts the labels seen.
+    steady_after : float, default=0.3
+        Seconds after a true change (or the start) that are not steady locomotion (see
+        :func:`steady_state_mask`): a wrong switch there is a transition error, counted
+        in ``false_switches`` but not in ``steady_false_switches``.
 
     Returns
     -------
@@ -125,8 +131,11 @@ def mode_metrics(true, decided, sample_rate, *, labels=None):
         ``switch_delays`` (seconds from each true change of mode to the first sample
         decided as the new mode, NaN where it never was before the next change);
         ``mean_switch_delay`` (over the changes that were followed); ``missed_changes``;
-        ``false_switches`` (switches to a mode other than the true one) and
-        ``false_switches_per_minute``; ``switches``.
+        ``false_switches`` (switches to a mode other than the true one, anywhere) and
+        ``false_switches_per_minute`` (of the whole stream); ``steady_false_switches``
+        (those in steady locomotion, more than ``steady_after`` seconds after a true
+        change) and ``steady_false_switches_per_minute`` (per minute of steady
+        locomotion); ``switches``.
 
     Examples
     --------
@@ -135,6 +144,10 @@ def mode_metrics(true, decided, sample_rate, *, labels=None):
     >>> m = mode_metrics(true, decided, sample_rate=10)
     >>> m["mean_switch_delay"], m["false_switches"]
     (0.2, 0)
+    >>> wrong = ["walk"] * 10 + ["run"] + ["stairs"] * 9   # a wrong mode on the way
+    >>> m = mode_metrics(true, wrong, sample_rate=10)
+    >>> m["false_switches"], m["steady_false_switches"]
+    (1, 0)
     """
     true = np.asarray(true, dtype=object)
     decided = np.asarray(decided, dtype=object)
@@ -152,8 +165,12 @@ def mode_metrics(true, decided, sample_rate, *, labels=None):
         delays.append(hits[0] / sample_rate if hits.size else np.nan)
     delays = np.asarray(delays, dtype=float)
     switches = _changes(decided)
-    false = int(np.sum(decided[switches] != true[switches]))
+    wrong = switches[decided[switches] != true[switches]]
+    false = int(wrong.size)
     minutes = len(true) / sample_rate / 60
+    steady = steady_state_mask(true, sample_rate, after=steady_after)
+    steady_false = int(steady[wrong].sum())
+    steady_minutes = steady.sum() / sample_rate / 60
     with warnings.catch_warnings():
         # A wrong switch to a mode absent from the true sequence is a normal error here;
         # balanced accuracy is the mean recall over the true modes either way.
@@ -170,6 +187,9 @@ def mode_metrics(true, decided, sample_rate, *, labels=None):
         "switches": int(switches.size),
         "false_switches": false,
         "false_switches_per_minute": false / minutes if minutes else float("nan"),
+        "steady_false_switches": steady_false,
+        "steady_false_switches_per_minute": (steady_false / steady_minutes if steady_minutes
+                                             else float("nan")),
     }
 
 

@@ -276,15 +276,29 @@ class SummaryClassifier(nn.Module):
                         / self.stat_scale)
 
 
+def _channel_statistics(xt, eps):
+    """Mean, sd, newest value, minimum and maximum of each channel, ``(..., F, L) -> (...,
+    F, 5)``, the mean and the sd from one layer-norm reduction (in ONNX one
+    ``LayerNormalization`` node with its mean and inverse-sd outputs, where the explicit
+    formula takes six nodes)."""
+    length = xt.shape[-1]
+    _, mean, rstd = torch.ops.aten.native_layer_norm(xt, [length], None, None, eps)
+    return torch.cat([mean, torch.reciprocal(rstd), xt[..., length - 1:],
+                      xt.amin(dim=-1, keepdim=True), xt.amax(dim=-1, keepdim=True)], dim=-1)
+
+
 class FoldedSummaryClassifier(nn.Module):
     """A fitted :class:`SummaryClassifier` rewritten for one inference step per sample.
 
     The same logits (up to float32 rounding) with fewer operations, because a device
     artifact runs every operation once per control tick and, at this size, each costs
-    onnxruntime a fixed few microseconds more than its arithmetic: the standardisation
-    is folded into the linear layer and only the logits of the chosen tasks are kept
-    (13 graph operations instead of 18; ``benchmarks/task_free_latency/results.md``
-    measures the step).
+    onnxruntime about a microsecond whatever its arithmetic: the standardisation is
+    folded into the linear layer, only the logits of the chosen tasks are kept, and the
+    statistics are reduced along the time axis of the ``(batch, F, window)`` layout (the
+    TCN's own: its transpose serves both), the mean and the sd by one layer-norm node.
+    The whole window's recogniser is 9 graph operations, softmax included (13 with the
+    explicit formula, 18 unfolded); ``benchmarks/task_free_latency/results.md``
+    measures the step.
 
     Parameters
     ----------
@@ -319,7 +333,9 @@ class FoldedSummaryClassifier(nn.Module):
         bias = bias - weight @ classifier.stat_mean.double()
         self.n_features = n_stats // 5
         self.length = classifier.length
-        self.register_buffer("weight", weight.T.float().contiguous())  # (5 F, n_columns)
+        # Rows channel-major, (F, 5 statistics), as _channel_statistics lays them out.
+        weight = weight.T.reshape(5, self.n_features, -1).transpose(0, 1)
+        self.register_buffer("weight", weight.reshape(n_stats, -1).float().contiguous())
         self.register_buffer("bias", bias.float())
         self.eps = 1e-6
 
@@ -336,17 +352,13 @@ class FoldedSummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_columns)
             Unnormalised log-probabilities of the kept tasks.
         """
-        if self.length is not None and self.length < windows.shape[1]:
-            flat = summary_statistics(windows, self.length)
+        window = windows.shape[1]
+        if self.length is not None and self.length < window:
+            sub = windows[:, _sub_window_index(self.length, window)]  # (B, P, L, F)
+            stats = _channel_statistics(sub.transpose(2, 3), self.eps).mean(dim=1)
         else:
-            length = windows.shape[1]
-            mean = windows.mean(dim=1, keepdim=True)
-            centred = windows - mean
-            sd = torch.sqrt((centred * centred).mean(dim=1, keepdim=True) + self.eps)
-            stats = torch.cat([mean, sd, windows[:, length - 1:],
-                               windows.amin(dim=1, keepdim=True),
-                               windows.amax(dim=1, keepdim=True)], dim=1)  # (batch, 5, F)
-            flat = stats.reshape(stats.shape[0], 5 * self.n_features)
+            stats = _channel_statistics(windows.transpose(1, 2), self.eps)  # (B, F, 5)
+        flat = stats.reshape(stats.shape[0], 5 * self.n_features)
         # addmm: one Gemm in ONNX instead of MatMul and Add.
         return torch.addmm(self.bias, flat, self.weight)
 

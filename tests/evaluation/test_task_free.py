@@ -27,10 +27,20 @@ def test_metrics_of_a_hand_made_sequence():
     assert m["mean_switch_delay"] == pytest.approx(0.3)
     assert m["switches"] == 3 and m["false_switches"] == 1  # to sit; back to walk is right
     assert m["false_switches_per_minute"] == pytest.approx(1 / (60 / 10 / 60))
+    # 0.5 s into the stream: steady locomotion; 16 of each part's 20 samples are steady.
+    assert m["steady_false_switches"] == 1
+    assert m["steady_false_switches_per_minute"] == pytest.approx(1 / (48 / 10 / 60))
     assert m["confusion"].loc["walk", "sit"] == 2
     assert m["confusion"].loc["walk", "stairs"] == 20
     assert m["confusion"].loc["stairs", "stairs"] == 17
     assert m["balanced_accuracy"] == pytest.approx(np.mean([18 / 40, 17 / 20]))
+
+
+def test_steady_state_is_counted_in_whole_samples():
+    # Exactly 0.3 s after a change is not "more than 0.3 s" (a running sum of 0.01 is).
+    for rate in (10, 100, 120):
+        steady = steady_state_mask(["a"] * rate, rate, after=0.3)
+        assert steady.argmax() == int(0.3 * rate) + 1, rate
 
 
 @settings(max_examples=60, deadline=None)
@@ -51,6 +61,37 @@ def test_steady_state_mask_refuses_bad_input():
         steady_state_mask(["a", "b"], 0)
     with pytest.raises(ValueError, match="1-D"):
         steady_state_mask([["a", "b"]], 10)
+
+
+def test_a_wrong_mode_on_the_way_to_the_new_one_is_a_transition_error_not_a_steady_one():
+    true = ["walk"] * 30 + ["stairs"] * 30
+    # 0.1 s after the change a wrong mode ("run") for 0.1 s, then the right one.
+    decided = ["walk"] * 31 + ["run"] + ["stairs"] * 28
+    m = mode_metrics(true, decided, sample_rate=10)
+    assert m["false_switches"] == 1 and m["steady_false_switches"] == 0
+    assert m["steady_false_switches_per_minute"] == 0
+    # Counted as steady once the allowance is shorter than the 0.1 s it came after.
+    assert mode_metrics(true, decided, sample_rate=10,
+                        steady_after=0.05)["steady_false_switches"] == 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(true=st.lists(st.sampled_from("ab"), min_size=2, max_size=60),
+       decided=st.lists(st.sampled_from("abc"), min_size=60, max_size=60),
+       after=st.sampled_from([0.0, 0.15, 0.3, 10.0]))
+def test_steady_false_switches_are_the_wrong_switches_in_steady_state(true, decided, after):
+    decided = decided[:len(true)]
+    m = mode_metrics(true, decided, sample_rate=10, steady_after=after)
+    steady = steady_state_mask(true, 10, after=after)
+    wrong = [i for i in range(1, len(true))
+             if decided[i] != decided[i - 1] and decided[i] != true[i]]
+    assert m["false_switches"] == len(wrong)
+    assert m["steady_false_switches"] == sum(steady[i] for i in wrong) <= len(wrong)
+    if steady.any():
+        assert m["steady_false_switches_per_minute"] == pytest.approx(
+            m["steady_false_switches"] / (steady.sum() / 10 / 60))
+    else:  # no steady locomotion at all: no rate
+        assert np.isnan(m["steady_false_switches_per_minute"])
 
 
 def test_perfect_decisions_score_perfectly():
