@@ -333,9 +333,13 @@ class FoldedSummaryClassifier(nn.Module):
         bias = bias - weight @ classifier.stat_mean.double()
         self.n_features = n_stats // 5
         self.length = classifier.length
-        # Rows channel-major, (F, 5 statistics), as _channel_statistics lays them out.
-        weight = weight.T.reshape(5, self.n_features, -1).transpose(0, 1)
-        self.register_buffer("weight", weight.reshape(n_stats, -1).float().contiguous())
+        # Rows statistic-major, (5 statistics, F), as summary_statistics lays them out for
+        # sub-windows; channel-major, (F, 5), as _channel_statistics does for the whole
+        # window (only the one a forward uses is in an exported graph).
+        self.register_buffer("weight", weight.T.float().contiguous())
+        channels = weight.T.reshape(5, self.n_features, -1).transpose(0, 1)
+        self.register_buffer("channel_weight",
+                             channels.reshape(n_stats, -1).float().contiguous())
         self.register_buffer("bias", bias.float())
         self.eps = 1e-6
 
@@ -352,15 +356,15 @@ class FoldedSummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_columns)
             Unnormalised log-probabilities of the kept tasks.
         """
-        window = windows.shape[1]
-        if self.length is not None and self.length < window:
-            sub = windows[:, _sub_window_index(self.length, window)]  # (B, P, L, F)
-            stats = _channel_statistics(sub.transpose(2, 3), self.eps).mean(dim=1)
-        else:
-            stats = _channel_statistics(windows.transpose(1, 2), self.eps)  # (B, F, 5)
-        flat = stats.reshape(stats.shape[0], 5 * self.n_features)
         # addmm: one Gemm in ONNX instead of MatMul and Add.
-        return torch.addmm(self.bias, flat, self.weight)
+        if self.length is not None and self.length < windows.shape[1]:
+            # Not the layer-norm form: on the gathered (batch, positions, length, F)
+            # tensor its transpose made the ONNX step 2.4 times as slow.
+            return torch.addmm(self.bias, sliding_statistics(windows, self.length),
+                               self.weight)
+        stats = _channel_statistics(windows.transpose(1, 2), self.eps)  # (B, F, 5)
+        return torch.addmm(self.bias, stats.reshape(stats.shape[0], 5 * self.n_features),
+                           self.channel_weight)
 
 
 __all__ = ["FeatureClassifier", "FoldedSummaryClassifier", "SummaryClassifier",
