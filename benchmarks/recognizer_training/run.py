@@ -11,7 +11,7 @@ those windows: the network loop's Adam (lr 1e-3, batch 256, at most 60 epochs, p
 (``recognizer_window``: fitted on the newest L samples of each window, logits averaged
 over the window's sub-windows; 16, half the window, is ``"auto"``), some at
 ``C=0.1`` and ``0.01``, some averaged over the newest 16 to 24 samples only (a shorter
-span, prototyped here with :class:`Newest`: the estimators always span the window).
+span, ``recognizer_span``).
 Classes are weighted by inverse frequency throughout. Each is scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
 stitched twice into one stream, balanced accuracy on steady-state windows (more than
 0.3 s after a true change), and decisions over time (probability >= 0.8 for 0.1 s):
@@ -67,8 +67,8 @@ THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
 #: candidates of :data:`SHORTLIST`.
 DECISIONS = [(t, d) for t in (0.5, 0.6, 0.7, 0.8) for d in (0.05, 0.1, 0.2)]
 #: Candidate -> (solver, recognizer_window L or None, lbfgs' C, span): the logits are
-#: averaged over the sub-windows inside the newest ``span`` samples of each window (32,
-#: the whole window, is what the estimator does; shorter spans are a prototype here).
+#: averaged over the sub-windows inside the newest ``span`` samples of each window (32:
+#: the whole window, the default; shorter: ``recognizer_span``).
 SOLVERS = {
     "adam (60 epochs, whole window; the default before 20cbafa)": ("adam", None, 1.0, 32),
     "lbfgs, whole window (the default)": ("lbfgs", None, 1.0, 32),
@@ -126,7 +126,8 @@ def solve(estimator, windows, labels, candidate, seed):
     n_tasks = len(estimator.tasks_)
     weight = class_weights(labels, n_tasks)
     torch.manual_seed(seed)
-    module = new_recognizer(estimator, "summary", n_tasks, length=length)
+    module = new_recognizer(estimator, "summary", n_tasks, length=length,
+                            span=span if span < estimator.window else None)
     inputs = module.fit_scaling(windows)
     if solver == "lbfgs":
         fit_logistic(module.out, inputs.double().numpy(), labels.numpy(),
@@ -135,20 +136,7 @@ def solve(estimator, windows, labels, candidate, seed):
         train_module(module.out, {"input": inputs}, labels, optimizer="adam", lr=1e-3,
                      batch_size=256, max_epochs=60, patience=5,
                      criterion=nn.CrossEntropyLoss, criterion_params={"weight": weight})
-    return Newest(module.eval(), span) if span < estimator.window else module.eval()
-
-
-class Newest(nn.Module):
-    """A recogniser that reads only the newest ``span`` samples of each window."""
-
-    reads_windows = True
-
-    def __init__(self, module, span):
-        super().__init__()
-        self.module, self.span, self.kind = module, span, module.kind
-
-    def forward(self, windows):
-        return self.module(windows[:, -self.span:])
+    return module.eval()
 
 
 def score(estimator, module, stream, rate, decisions=()):

@@ -50,9 +50,10 @@ THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
 #: the recogniser only every period (``ModeSwitcher(period=)``) at the default decisions.
 DECISION_GRID = ([(t, d, None) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
                  + [(THRESHOLD, DWELL, p) for p in (0.02, 0.05, 0.1)])
-#: ``recognizer_window`` values refitted on the same model's last recogniser training set
-#: (paired: same regression, same windows and labels, same seed); None: the whole window.
-SUB_WINDOWS = (None, 8, 12, 16)
+#: (``recognizer_window``, ``recognizer_span``) pairs refitted on the same model's last
+#: recogniser training set (paired: same regression, same windows and labels, same
+#: seed); None: the whole window.
+SUB_WINDOWS = ((None, None), (8, None), (12, None), (16, None), (8, 16))
 
 
 class RecordingRegressor(TaskIncrementalRegressor):
@@ -65,7 +66,7 @@ class RecordingRegressor(TaskIncrementalRegressor):
 
 
 def sub_window_rows(model, X, y, task, rate, steady):
-    """Mode and R² metrics of summary recognisers of each :data:`SUB_WINDOWS` length,
+    """Mode and R² metrics of summary recognisers of each :data:`SUB_WINDOWS` setting,
     refitted on the model's last recogniser training set; the model is left as it was."""
     import torch
 
@@ -74,16 +75,17 @@ def sub_window_rows(model, X, y, task, rate, steady):
     parts, seed = model.recognizer_parts_
     windows = torch.cat([w for w, _ in parts])
     labels = torch.cat([torch.full((len(w),), i, dtype=torch.long) for w, i in parts])
-    original = (model.recognizer_window, model.recognizer_)
+    original = (model.recognizer_window, model.recognizer_span, model.recognizer_)
     rows = []
     try:
-        for length in SUB_WINDOWS:
-            model.recognizer_window = length
+        for length, span in SUB_WINDOWS:
+            model.recognizer_window, model.recognizer_span = length, span
             model.recognizer_ = fit_recognizer(model, windows, labels, seed + 104729)
             per_window, switched, steady_accuracy = recognition(
                 model, model.predict_task_proba(X), task, rate, steady)
             m = mode_metrics(task, switched, rate, labels=list(model.tasks_))
-            rows.append({"length": length, "steady_accuracy": steady_accuracy,
+            rows.append({"length": length, "span": span,
+                         "steady_accuracy": steady_accuracy,
                          "switched_accuracy": m["balanced_accuracy"],
                          "switched_delay": m["mean_switch_delay"],
                          "switched_false_per_min": m["false_switches_per_minute"],
@@ -93,7 +95,7 @@ def sub_window_rows(model, X, y, task, rate, steady):
                          "r2_switched": r2(y, model.predict(X, task=switched)),
                          "r2_soft": r2(y, model.predict(X, task="soft"))})
     finally:
-        model.recognizer_window, model.recognizer_ = original
+        model.recognizer_window, model.recognizer_span, model.recognizer_ = original
     return rows
 
 
@@ -232,13 +234,17 @@ def sub_window_table(frame):
         return []
     table = pd.DataFrame(rows)
     table["length"] = table["length"].fillna(0).astype(int)  # 0: the whole window
+    if "span" not in table:  # records from before recognizer_span
+        table["span"] = np.nan
+    table["span"] = table["span"].fillna(0).astype(int)  # 0: the whole window
     metrics = ["steady_accuracy", "switched_accuracy", "switched_delay",
                "switched_false_per_min", "r2_auto", "r2_switched", "r2_soft"]
     lines = ["", "## Summary sub-windows (`recognizer_window`, same models)", "",
              "Per cell, the summary recogniser refitted on the very windows and labels its "
              "model's last recogniser learned from, with `recognizer_window` L (– : one "
              "summary of the whole window, the default; `\"auto\"` is 16 of the 32 "
-             "samples); decisions as above. "
+             "samples) and `recognizer_span` (\"over the newest S\": the sub-windows "
+             "inside the newest S samples only); decisions as above. "
              "Mean ± sd over cells (seeds; on Hamner seeds × subjects); Δ: steady-state "
              "accuracy minus the "
              "whole window's in the same cell, with the Wilcoxon signed-rank p over cells.",
@@ -250,17 +256,20 @@ def sub_window_table(frame):
         if part.empty:
             continue
         key = ["stream", "seed"]
-        base = part[part["length"] == 0].set_index(key)["steady_accuracy"]
-        for length, group in part.groupby("length", sort=True):
+        base = part[(part["length"] == 0) & (part["span"] == 0)].set_index(key)[
+            "steady_accuracy"]
+        for (length, span), group in part.groupby(["length", "span"], sort=True):
             cells = [f"{group[m].mean():.3f} ± {group[m].std(ddof=1):.3f}"
                      if len(group) > 1 else f"{group[m].mean():.3f}" for m in metrics]
             delta = "–"
-            if length:
+            if length or span:
                 diff = (group.set_index(key)["steady_accuracy"] - base).dropna()
                 p = wilcoxon(diff).pvalue if len(diff) >= 5 and diff.abs().sum() else np.nan
                 delta = f"{diff.mean():+.3f} (p {p:.3g})"
             revisions = ",".join(sorted(set(group["revision"])))
-            lines.append(f"| {dataset} | {length or '–'} | {len(group)} | {cells[0]} | "
+            label = (f"{length or 'one summary'} over the newest {span}" if span
+                     else f"{length or '–'}")
+            lines.append(f"| {dataset} | {label} | {len(group)} | {cells[0]} | "
                          f"{delta} | " + " | ".join(cells[1:]) + f" | {revisions} |")
     return lines
 

@@ -176,6 +176,16 @@ BASE_PARAMETERS = """\
         switches sooner on CMU; it recognises EPIC's neighbouring treadmill speeds
         slightly worse and switches later there), ``benchmarks/task_free/results.md``
         on the task-free streams (where it also costs the soft-blended R² a little).
+    recognizer_span : int or None, default=None
+        The ``"summary"`` recogniser reads only the newest ``recognizer_span`` samples
+        of each window (its sub-windows of ``recognizer_window``, or one summary of
+        them); None (or a span not shorter than ``window``): the whole window. The span
+        the evidence covers sets how soon the recogniser follows a change of mode,
+        independently of the regression's ``window``. A trade-off:
+        ``benchmarks/recognizer_training/results.md`` measures it on every shared
+        dataset (a short span switches sooner where the modes differ clearly, as the
+        CMU clips and the running speeds do, and with more false switches, and it
+        cannot tell EPIC's neighbouring treadmill speeds apart).
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's
@@ -283,6 +293,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "recognizer_epochs": [Interval(Integral, 1, None, closed="left")],
         "recognizer_window": [Interval(Integral, 1, None, closed="left"),
                               StrOptions({"auto"}), None],
+        "recognizer_span": [Interval(Integral, 1, None, closed="left"), None],
         "callbacks": [list, None],
         "random_state": ["random_state"],
         "n_threads": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
@@ -317,6 +328,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         recognizer="summary",
         recognizer_epochs=60,
         recognizer_window=None,
+        recognizer_span=None,
         n_threads="auto",
         verbose=0,
     ):
@@ -344,6 +356,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         self.recognizer = recognizer
         self.recognizer_epochs = recognizer_epochs
         self.recognizer_window = recognizer_window
+        self.recognizer_span = recognizer_span
         self.n_threads = n_threads
         self.verbose = verbose
 

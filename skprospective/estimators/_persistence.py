@@ -13,7 +13,7 @@ overlap, so each task's distinct sample rows are stored once and the windows as 
 indices into them (the reservoir's own ``state_dict`` does the same for its kept
 steps). Files of version 1 (every window stored whole) still load. The mode recogniser
 is stored as its kind and ``state_dict`` (and a summary recogniser's sub-window
-length); a file written without it loads without one.
+length and span); a file written without it loads without one.
 """
 
 import pickle
@@ -70,8 +70,9 @@ def _plain_params(estimator):
 
 
 def _restored_params(params):
-    # Files from before recognizer_window hold whole-window summary recognisers.
-    params = {"recognizer_window": None, **params}
+    # Files from before recognizer_window and recognizer_span hold whole-window summary
+    # recognisers.
+    params = {"recognizer_window": None, "recognizer_span": None, **params}
     strategy = params.get("strategy")
     if isinstance(strategy, dict):
         params = {**params, "strategy": _STRATEGY_CLASSES[strategy["class"]](
@@ -103,8 +104,9 @@ def fitted_state(estimator):
     if recognizer is not None:
         state["recognizer"] = {"kind": str(recognizer.kind),
                                "module": recognizer.state_dict()}
-        if getattr(recognizer, "length", None) is not None:
-            state["recognizer"]["length"] = int(recognizer.length)
+        for name in ("length", "span"):
+            if getattr(recognizer, name, None) is not None:
+                state["recognizer"][name] = int(getattr(recognizer, name))
     if hasattr(estimator, "feature_names_in_"):
         state["feature_names_in"] = [str(f) for f in estimator.feature_names_in_]
     return state
@@ -114,9 +116,10 @@ def _restored_recognizer(estimator, saved):
     """The recogniser module of :func:`fitted_state`, rebuilt to its saved shapes."""
     if saved is None:
         return None
-    # A file without "length" was written by a whole-window summary (or a network).
+    # A file without "length" or "span" was written by a recogniser that reads the whole
+    # window (or by a network).
     module = new_recognizer(estimator, saved["kind"], len(estimator.tasks_),
-                            length=saved.get("length"))
+                            length=saved.get("length"), span=saved.get("span"))
     module.load_state_dict(saved["module"])
     return module.eval()
 

@@ -29,20 +29,30 @@ def recognizer_inputs(estimator, module, windows):
         return estimator.module_.features(windows).clone()
 
 
+def summary_span(estimator):
+    """Newest samples of each window its summary recogniser reads (None: the window)."""
+    span = estimator.recognizer_span
+    return None if span is None or span >= estimator.window else int(span)
+
+
 def summary_length(estimator):
-    """Sub-window length of the estimator's summary recogniser (None: the whole window)."""
+    """Sub-window length of the estimator's summary recogniser (None: one summary of the
+    whole window, or of the whole span)."""
     length = estimator.recognizer_window
     if length == "auto":
         length = estimator.window // 2 if estimator.window >= 4 else None
-    return None if length is None or length >= estimator.window else int(length)
+    reads = summary_span(estimator) or estimator.window
+    return None if length is None or length >= reads else int(length)
 
 
-def new_recognizer(estimator, kind, n_tasks, length=None):
+def new_recognizer(estimator, kind, n_tasks, length=None, span=None):
     """An untrained recogniser of ``kind`` for a fitted estimator's shapes (``module.kind``
     set): what :func:`fit_recognizer` trains and what a loaded model's weights go into.
-    ``length``: a summary recogniser's sub-window (None: the whole window)."""
+    ``length``, ``span``: a summary recogniser's sub-window and the newest samples it
+    reads (None: the whole window)."""
     if kind == "summary":
-        module = SummaryClassifier(estimator.n_features_in_, n_tasks, length=length)
+        module = SummaryClassifier(estimator.n_features_in_, n_tasks, length=length,
+                                   span=span)
     elif kind == "windows":
         module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
     else:
@@ -73,7 +83,8 @@ def fit_recognizer(estimator, windows, labels, seed):
     weight = class_weights(labels, n_tasks)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        module = new_recognizer(estimator, kind, n_tasks, length=summary_length(estimator))
+        module = new_recognizer(estimator, kind, n_tasks, length=summary_length(estimator),
+                                span=summary_span(estimator))
         if kind == "summary":
             # The statistics have no parameters: compute them once and solve the convex
             # problem to its optimum (Adam's 60 epochs stopped far from it).

@@ -207,7 +207,11 @@ class SummaryClassifier(nn.Module):
     n_tasks : int
         Number of tasks (classes).
     length : int or None, default=None
-        Samples per summarised sub-window; None summarises the whole window.
+        Samples per summarised sub-window; None summarises the whole window (or span).
+    span : int or None, default=None
+        Read only the newest ``span`` samples of each window (its sub-windows, or its
+        one summary); None reads the whole window. The span the evidence covers is
+        what sets how soon the recogniser follows a change of mode.
 
     Examples
     --------
@@ -219,15 +223,19 @@ class SummaryClassifier(nn.Module):
     torch.Size([5, 4])
     >>> SummaryClassifier(3, 4, length=8)(torch.zeros(5, 16, 3)).shape
     torch.Size([5, 4])
+    >>> SummaryClassifier(3, 4, length=4, span=8)(torch.zeros(5, 16, 3)).shape
+    torch.Size([5, 4])
     """
 
     reads_windows = True
 
-    def __init__(self, n_features, n_tasks, length=None):
+    def __init__(self, n_features, n_tasks, length=None, span=None):
         super().__init__()
-        if length is not None and int(length) < 1:
-            raise ValueError(f"length must be a positive number of samples, got {length}.")
+        for name, value in (("length", length), ("span", span)):
+            if value is not None and int(value) < 1:
+                raise ValueError(f"{name} must be a positive number of samples, got {value}.")
         self.length = None if length is None else int(length)
+        self.span = None if span is None else int(span)
         self.register_buffer("stat_mean", torch.zeros(5 * n_features))
         self.register_buffer("stat_scale", torch.ones(5 * n_features))
         self.out = nn.Linear(5 * n_features, n_tasks)
@@ -246,11 +254,12 @@ class SummaryClassifier(nn.Module):
         -------
         standardised : Tensor of shape (n, 5 * n_features)
             The windows' standardised statistics (of their newest ``length`` samples
-            when ``length`` is set): what the linear layer ``out`` is fitted on, so that
-            training need not recompute them every epoch.
+            when ``length`` is set, else of the newest ``span``): what the linear layer
+            ``out`` is fitted on, so that training need not recompute them every epoch.
         """
-        if self.length is not None:
-            windows = windows[:, -self.length:]
+        newest = [n for n in (self.length, self.span) if n is not None]
+        if newest:
+            windows = windows[:, -min(newest):]
         with torch.no_grad():
             stats = torch.cat([window_statistics(windows[i:i + batch])
                                for i in range(0, len(windows), batch)])
@@ -272,6 +281,8 @@ class SummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_tasks)
             Unnormalised log-probabilities of each task.
         """
+        if self.span is not None:
+            windows = windows[:, -self.span:]
         return self.out((summary_statistics(windows, self.length) - self.stat_mean)
                         / self.stat_scale)
 
@@ -332,7 +343,7 @@ class FoldedSummaryClassifier(nn.Module):
         weight = weight / classifier.stat_scale.double()
         bias = bias - weight @ classifier.stat_mean.double()
         self.n_features = n_stats // 5
-        self.length = classifier.length
+        self.length, self.span = classifier.length, classifier.span
         # Rows statistic-major, (5 statistics, F), as summary_statistics lays them out for
         # sub-windows; channel-major, (F, 5), as _channel_statistics does for the whole
         # window (only the one a forward uses is in an exported graph).
@@ -356,6 +367,8 @@ class FoldedSummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_columns)
             Unnormalised log-probabilities of the kept tasks.
         """
+        if self.span is not None:
+            windows = windows[:, -self.span:]
         # addmm: one Gemm in ONNX instead of MatMul and Add.
         if self.length is not None and self.length < windows.shape[1]:
             # Not the layer-norm form: on the gathered (batch, positions, length, F)

@@ -31,9 +31,10 @@ def test_sub_window_rows_refit_the_models_own_recogniser(stream):
     X, y, task = stitch_stream(stream, repeats=2)
     steady = steady_state_mask(task, RATE, after=0.3)
     rows = script.sub_window_rows(model, X, y, task, RATE, steady)
-    assert [r["length"] for r in rows] == list(script.SUB_WINDOWS)
+    assert [(r["length"], r["span"]) for r in rows] == list(script.SUB_WINDOWS)
     # The model keeps its own recogniser and setting.
     assert model.recognizer_window is None and model.recognizer_.length is None
+    assert model.recognizer_span is None and model.recognizer_.span is None
     np.testing.assert_array_equal(model.predict_task_proba(stitch_stream(stream)[0]), own)
     # The whole-window refit is the model's recogniser: same windows, labels and seed.
     proba = model.predict_task_proba(X)
@@ -44,16 +45,22 @@ def test_sub_window_rows_refit_the_models_own_recogniser(stream):
                                                abs=1e-9)
 
 
-def test_newest_reads_only_the_newest_samples():
+def test_a_span_candidate_is_the_estimators_span_recogniser(stream):
+    """The recogniser benchmark's shorter spans are ``recognizer_span`` itself."""
     script = load_script("recognizer_training")
-    from skprospective.nn import SummaryClassifier
-
-    inner = SummaryClassifier(2, 3, length=4)
-    inner.kind = "summary"
-    windows = torch.randn(5, 12, 2)
-    newest = script.Newest(inner.eval(), 6)
+    model = script.TaskIncrementalRegressor(window=8, max_epochs=1, min_steps=0,
+                                            random_state=0)
+    for label, (X_tr, y_tr, *_) in stream.items():
+        model.partial_fit(X_tr, y_tr, task=label)
+    windows = torch.randn(50, 8, model.n_features_in_)
+    labels = torch.arange(50) % 2
+    name = "test: sub-windows of 2 over the newest 4"
+    script.SOLVERS[name] = ("lbfgs", 2, 1.0, 4)
+    try:
+        module = script.solve(model, windows, labels, name, 0)
+    finally:
+        del script.SOLVERS[name]
+    assert (module.length, module.span) == (2, 4)
     changed = windows.clone()
-    changed[:, :6] = 100.0  # older than the span: must not matter
-    torch.testing.assert_close(newest(changed), newest(windows))
-    torch.testing.assert_close(newest(windows), inner(windows[:, -6:]))
-    assert newest.kind == "summary" and newest.reads_windows
+    changed[:, :4] = 100.0  # older than the span: must not matter
+    torch.testing.assert_close(module(changed), module(windows))

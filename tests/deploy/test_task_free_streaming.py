@@ -436,6 +436,47 @@ def test_a_sub_window_recogniser_exports_saves_and_loads(stitched, tmp_path):
                                   whole.predict_task_proba(stitched))
 
 
+@pytest.mark.parametrize("window_setting", [None, 2])
+def test_a_span_recogniser_exports_saves_and_loads(stitched, tmp_path, window_setting):
+    """recognizer_span: the artifact's task_proba, a stream's confidence and a loaded
+    model's probabilities equal the estimator's; a file from before the parameter loads
+    as a recogniser of the whole window."""
+    import onnxruntime as ort
+    import torch
+
+    from skprospective.preprocessing import causal_window_indices
+
+    (X_walk, y_walk), (X_fast, y_fast) = two_modes()
+    est = incremental(recognizer_span=4, recognizer_window=window_setting)
+    est.partial_fit(X_walk[:300], y_walk[:300], task="walk")
+    est.partial_fit(X_fast[:300], y_fast[:300], task="fast")
+    assert (est.recognizer_.span, est.recognizer_.length) == (4, window_setting)
+    proba = est.predict_task_proba(stitched)
+
+    export_model(est, tmp_path / "m.onnx", sampling_rate=RATE)
+    windows = stitched[causal_window_indices(len(stitched), est.window)].astype(np.float32)
+    session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
+    np.testing.assert_allclose(session.run(["task_proba"], {"windows": windows})[0], proba,
+                               atol=1e-4)
+    stream = StreamingPredictor.from_artifact(tmp_path / "m.onnx", task="auto",
+                                              switcher=SWITCHING)
+    for x in stitched[:40]:
+        stream.step(x)
+    assert stream.confidence == pytest.approx(proba[39, stream.mode_index], abs=1e-4)
+
+    save_model(est, tmp_path / "m.skp")
+    loaded = load_model(tmp_path / "m.skp")
+    assert loaded.recognizer_span == 4 and loaded.recognizer_.span == 4
+    np.testing.assert_array_equal(loaded.predict_task_proba(stitched), proba)
+
+    archive = torch.load(tmp_path / "m.skp", weights_only=True)  # as written before it
+    archive["params"].pop("recognizer_span")
+    archive["state"]["recognizer"].pop("span")
+    torch.save(archive, tmp_path / "old.skp")
+    old = load_model(tmp_path / "old.skp")
+    assert old.recognizer_span is None and old.recognizer_.span is None
+
+
 @pytest.mark.parametrize("format", ["onnx", "pt2"])
 def test_a_sub_window_recogniser_streams_eagerly_after_its_first_call_was_an_export(
         stitched, tmp_path, format):

@@ -176,3 +176,25 @@ def test_recognizer_window_is_validated():
     for bad in (0, "half", 2.5):
         with pytest.raises(ValueError, match="recognizer_window"):
             incremental(recognizer_window=bad).fit(X, y, task=task, sequence=sequence)
+
+
+@pytest.mark.parametrize(("window", "span", "setting", "expected"), [
+    (8, None, None, (None, None)), (8, 4, None, (None, 4)), (8, 8, None, (None, None)),
+    (8, 12, 3, (3, None)), (8, 4, 2, (2, 4)), (8, 4, 4, (None, 4)), (8, 4, 6, (None, 4)),
+    (32, 16, "auto", (None, 16)), (8, 6, "auto", (4, 6))])
+def test_recognizer_span_sets_what_the_summary_reads(window, span, setting, expected):
+    from skprospective.estimators._recognizer import summary_length, summary_span
+
+    est = incremental(window=window, recognizer_window=setting, recognizer_span=span)
+    assert (summary_length(est), summary_span(est)) == expected
+    if window <= 8:  # a fitted model's recogniser reads that
+        X, y, task, sequence = make_gait()
+        est.fit(X, y, task=task, sequence=sequence)
+        assert (est.recognizer_.length, est.recognizer_.span) == expected
+
+
+def test_recognizer_span_is_validated():
+    X, y, task, sequence = make_gait()
+    for bad in (0, "auto", 2.5):
+        with pytest.raises(ValueError, match="recognizer_span"):
+            incremental(recognizer_span=bad).fit(X, y, task=task, sequence=sequence)

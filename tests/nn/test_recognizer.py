@@ -94,3 +94,44 @@ def test_fit_scaling_of_a_sub_window_recogniser_reads_the_newest_samples():
     assert module.stat_mean[0].item() == pytest.approx(1.5)
     with pytest.raises(ValueError, match="length must be a positive"):
         SummaryClassifier(1, 2, length=0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(n_features=st.integers(1, 4), window=st.integers(2, 24), n_tasks=st.integers(2, 5),
+       seed=st.integers(0, 2**16), data=st.data())
+def test_a_span_recogniser_is_the_same_model_on_the_newest_samples(n_features, window,
+                                                                   n_tasks, seed, data):
+    span = data.draw(st.integers(1, window - 1))
+    length = data.draw(st.one_of(st.none(), st.integers(1, span)))
+    generator = torch.Generator().manual_seed(seed)
+    module = SummaryClassifier(n_features, n_tasks, length=length, span=span)
+    with torch.no_grad():
+        module.out.weight.normal_(generator=generator)
+    module.fit_scaling(torch.randn(40, window, n_features, generator=generator))
+    unspanned = SummaryClassifier(n_features, n_tasks, length=length)
+    unspanned.load_state_dict(module.state_dict())
+    windows = torch.randn(6, window, n_features, generator=generator)
+    with torch.no_grad():
+        expected = unspanned(windows[:, -span:])
+        got = module(windows)
+        folded = FoldedSummaryClassifier(module)(windows)
+        # What lies before the span cannot change the logits.
+        shuffled = windows.clone()
+        shuffled[:, :window - span] = torch.randn(6, window - span, n_features,
+                                                  generator=generator) * 10
+        moved = module(shuffled)
+    torch.testing.assert_close(got, expected)
+    torch.testing.assert_close(moved, got)
+    torch.testing.assert_close(folded, got, rtol=1e-3, atol=1e-3)
+
+
+def test_fit_scaling_of_a_span_recogniser_reads_its_newest_samples():
+    windows = torch.tensor([[[5.0], [1.0], [3.0]], [[-7.0], [0.0], [2.0]]])
+    span = SummaryClassifier(1, 2, span=2)
+    span.fit_scaling(windows)
+    assert span.stat_mean[0].item() == pytest.approx(1.5)  # means of the newest two: 2, 1
+    both = SummaryClassifier(1, 2, length=1, span=2)  # sub-windows of 1 inside the span
+    both.fit_scaling(windows)
+    assert both.stat_mean[0].item() == pytest.approx(2.5)  # the newest samples: 3, 2
+    with pytest.raises(ValueError, match="span must be a positive"):
+        SummaryClassifier(1, 2, span=0)
