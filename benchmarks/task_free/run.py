@@ -160,6 +160,7 @@ def cell(dataset, stream_name, stream, seed, overrides):
                                      m["steady_false_switches_per_minute"],
                                  "r2": r2(y, model.predict(X, task=decided))})
     row["recognizer_length"] = getattr(model.recognizer_, "length", None)
+    row["recognizer_span"] = getattr(model.recognizer_, "span", None)
     row["sub_windows"] = (sub_window_rows(model, X, y, task, rate, steady)
                           if model.recognizer == "summary" else [])
     predictions = {"oracle": model.predict(X, task=task), "auto": model.predict(X, task=per_window),
@@ -215,8 +216,11 @@ def render(results):
             label = kind
             if kind == "summary":  # records before recognizer_window: the whole window
                 lengths = part.get("recognizer_length", pd.Series(dtype=float)).dropna()
-                label += (f" (sub-windows of {int(lengths.iloc[0])})" if len(lengths)
-                          else " (whole window)")
+                spans = part.get("recognizer_span", pd.Series(dtype=float)).dropna()
+                reads = (f" over the newest {int(spans.iloc[0])}" if len(spans)
+                         else "")
+                label += (f" (sub-windows of {int(lengths.iloc[0])}{reads})" if len(lengths)
+                          else f" (one summary{reads or ' of the whole window'})")
             lines.append(f"| {dataset} | {label} | {len(per_seed)} | " + " | ".join(cells)
                          + " |")
     lines += decision_table(frame)
@@ -238,7 +242,9 @@ def sub_window_table(frame):
         table["span"] = np.nan
     table["span"] = table["span"].fillna(0).astype(int)  # 0: the whole window
     metrics = ["steady_accuracy", "switched_accuracy", "switched_delay",
-               "switched_false_per_min", "r2_auto", "r2_switched", "r2_soft"]
+               "switched_false_per_min", "switched_steady_false_per_min", "r2_auto",
+               "r2_switched", "r2_soft"]
+    table = table.reindex(columns=[*table.columns.drop(metrics, errors="ignore"), *metrics])
     lines = ["", "## Summary sub-windows (`recognizer_window`, same models)", "",
              "Per cell, the summary recogniser refitted on the very windows and labels its "
              "model's last recogniser learned from, with `recognizer_window` L (– : one "
@@ -249,8 +255,9 @@ def sub_window_table(frame):
              "accuracy minus the "
              "whole window's in the same cell, with the Wilcoxon signed-rank p over cells.",
              "", "| dataset | L | cells | steady-state accuracy | Δ steady (p) | accuracy "
-             "(switched) | switch delay s | false switches / min | R² auto | R² switched "
-             "| R² soft | code |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "(switched) | switch delay s | false switches / min | of them in steady "
+             "locomotion, per min of it | R² auto | R² switched | R² soft | code |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
         if part.empty:
@@ -259,7 +266,8 @@ def sub_window_table(frame):
         base = part[(part["length"] == 0) & (part["span"] == 0)].set_index(key)[
             "steady_accuracy"]
         for (length, span), group in part.groupby(["length", "span"], sort=True):
-            cells = [f"{group[m].mean():.3f} ± {group[m].std(ddof=1):.3f}"
+            cells = ["–" if group[m].isna().all() else  # older records lack a metric
+                     f"{group[m].mean():.3f} ± {group[m].std(ddof=1):.3f}"
                      if len(group) > 1 else f"{group[m].mean():.3f}" for m in metrics]
             delta = "–"
             if length or span:

@@ -163,23 +163,26 @@ BASE_PARAMETERS = """\
         (``tests/evaluation/test_task_free.py`` is that stream).
     recognizer_window : int, "auto" or None, default=None
         Samples per summary of the ``"summary"`` recogniser (the other kinds ignore it).
-        None: one summary of the whole ``window``. An int ``L`` below ``window``: the
-        logistic regression is fitted on the newest ``L`` samples of each training
-        window, and a window's logits are the mean of those of its ``window - L + 1``
-        sub-windows of ``L`` samples (``SummaryClassifier(length=L)``): the evidence
-        still spans the window, but each summary mixes less of the previous activity
-        just after a change of mode. ``"auto"``: half the window (16 of the default
-        32), or the whole window when ``window`` is below 4. A trade-off, not a free
-        gain: ``benchmarks/recognizer_training/results.md`` compares the lengths on the
-        same recogniser training windows of every shared dataset (half the window
-        recognises the OpenCap activities and the CMU modes better in steady state, and
-        switches sooner on CMU; it recognises EPIC's neighbouring treadmill speeds
-        slightly worse and switches later there), ``benchmarks/task_free/results.md``
-        on the task-free streams (where it also costs the soft-blended R² a little).
+        None: one summary of all it reads (the whole ``window``, or the newest
+        ``recognizer_span`` samples). An int ``L`` below that: the logistic regression
+        is fitted on the newest ``L`` samples of each training window, and a window's
+        logits are the mean of those of its sub-windows of ``L`` samples (``window - L +
+        1`` of them, or ``recognizer_span - L + 1``; ``SummaryClassifier(length=L)``):
+        the evidence still spans what the recogniser reads, but each summary mixes less
+        of the previous activity just after a change of mode. ``"auto"``: half of what
+        it reads (16 of the default 32), or one summary when that is below 4 samples. A
+        trade-off, not a free gain: ``benchmarks/recognizer_training/results.md``
+        compares the lengths on the same recogniser training windows of every shared
+        dataset (half the window recognises the OpenCap activities and the CMU modes
+        better in steady state, and switches sooner on CMU; it recognises EPIC's
+        neighbouring treadmill speeds slightly worse and switches later there),
+        ``benchmarks/task_free/results.md`` on the task-free streams (where it also
+        costs the soft-blended R² a little).
     recognizer_span : int or None, default=None
-        The ``"summary"`` recogniser reads only the newest ``recognizer_span`` samples
-        of each window (its sub-windows of ``recognizer_window``, or one summary of
-        them); None (or a span not shorter than ``window``): the whole window. The span
+        The ``"summary"`` recogniser (the other kinds ignore it) reads only the newest
+        ``recognizer_span`` samples of each window (its sub-windows of
+        ``recognizer_window``, or one summary of them); None (or a span not shorter than
+        ``window``): the whole window. The span
         the evidence covers sets how soon the recogniser follows a change of mode,
         independently of the regression's ``window``. A trade-off:
         ``benchmarks/recognizer_training/results.md`` measures it on every shared

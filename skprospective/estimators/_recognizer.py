@@ -38,10 +38,10 @@ def summary_span(estimator):
 def summary_length(estimator):
     """Sub-window length of the estimator's summary recogniser (None: one summary of the
     whole window, or of the whole span)."""
-    length = estimator.recognizer_window
-    if length == "auto":
-        length = estimator.window // 2 if estimator.window >= 4 else None
     reads = summary_span(estimator) or estimator.window
+    length = estimator.recognizer_window
+    if length == "auto":  # half of what the recogniser reads
+        length = reads // 2 if reads >= 4 else None
     return None if length is None or length >= reads else int(length)
 
 

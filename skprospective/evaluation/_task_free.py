@@ -156,6 +156,9 @@ def mode_metrics(true, decided, sample_rate, *, labels=None, steady_after=0.3):
                          f"{true.shape} and {decided.shape}.")
     if not sample_rate > 0:
         raise ValueError(f"sample_rate must be positive, got {sample_rate}.")
+    if not steady_after >= 0:
+        raise ValueError(f"steady_after must be a non-negative number of seconds, got "
+                         f"{steady_after}.")
     if labels is None:
         labels = sorted(set(true.tolist()) | set(decided.tolist()), key=str)
     bounds = [*_changes(true).tolist(), len(true)]

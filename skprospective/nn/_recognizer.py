@@ -367,15 +367,15 @@ class FoldedSummaryClassifier(nn.Module):
         logits : Tensor of shape (batch, n_columns)
             Unnormalised log-probabilities of the kept tasks.
         """
-        if self.span is not None:
-            windows = windows[:, -self.span:]
+        reads = windows.shape[1] if self.span is None else min(self.span, windows.shape[1])
         # addmm: one Gemm in ONNX instead of MatMul and Add.
-        if self.length is not None and self.length < windows.shape[1]:
+        if self.length is not None and self.length < reads:
             # Not the layer-norm form: on the gathered (batch, positions, length, F)
             # tensor its transpose made the ONNX step 2.4 times as slow.
-            return torch.addmm(self.bias, sliding_statistics(windows, self.length),
+            return torch.addmm(self.bias, sliding_statistics(windows[:, -reads:], self.length),
                                self.weight)
-        stats = _channel_statistics(windows.transpose(1, 2), self.eps)  # (B, F, 5)
+        # Transposed first, sliced after: the transpose is the TCN's own, shared.
+        stats = _channel_statistics(windows.transpose(1, 2)[..., -reads:], self.eps)
         return torch.addmm(self.bias, stats.reshape(stats.shape[0], 5 * self.n_features),
                            self.channel_weight)
 

@@ -46,21 +46,25 @@ def test_sub_window_rows_refit_the_models_own_recogniser(stream):
 
 
 def test_a_span_candidate_is_the_estimators_span_recogniser(stream):
-    """The recogniser benchmark's shorter spans are ``recognizer_span`` itself."""
+    """The recogniser benchmark's shorter spans are ``recognizer_span`` itself: solved on
+    the windows the estimator handed its recogniser, a candidate of sub-windows of 2 over
+    the newest 4 samples is the recogniser of an estimator fitted with those settings."""
     script = load_script("recognizer_training")
     model = script.TaskIncrementalRegressor(window=8, max_epochs=1, min_steps=0,
+                                            recognizer_window=2, recognizer_span=4,
                                             random_state=0)
-    for label, (X_tr, y_tr, *_) in stream.items():
-        model.partial_fit(X_tr, y_tr, task=label)
-    windows = torch.randn(50, 8, model.n_features_in_)
-    labels = torch.arange(50) % 2
+    with script.RecordHandover() as handed:
+        for label, (X_tr, y_tr, *_) in stream.items():
+            model.partial_fit(X_tr, y_tr, task=label)
     name = "test: sub-windows of 2 over the newest 4"
     script.SOLVERS[name] = ("lbfgs", 2, 1.0, 4)
     try:
-        module = script.solve(model, windows, labels, name, 0)
+        module = script.solve(model, handed.windows, handed.labels, name, 0)
     finally:
         del script.SOLVERS[name]
-    assert (module.length, module.span) == (2, 4)
-    changed = windows.clone()
-    changed[:, :4] = 100.0  # older than the span: must not matter
-    torch.testing.assert_close(module(changed), module(windows))
+    assert (module.length, module.span) == (2, 4) == (model.recognizer_.length,
+                                                      model.recognizer_.span)
+    windows = torch.randn(50, 8, model.n_features_in_)
+    with torch.no_grad():
+        torch.testing.assert_close(module(windows), model.recognizer_(windows),
+                                   rtol=1e-4, atol=1e-4)

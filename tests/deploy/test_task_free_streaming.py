@@ -458,11 +458,13 @@ def test_a_span_recogniser_exports_saves_and_loads(stitched, tmp_path, window_se
     session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
     np.testing.assert_allclose(session.run(["task_proba"], {"windows": windows})[0], proba,
                                atol=1e-4)
-    stream = StreamingPredictor.from_artifact(tmp_path / "m.onnx", task="auto",
-                                              switcher=SWITCHING)
-    for x in stitched[:40]:
-        stream.step(x)
-    assert stream.confidence == pytest.approx(proba[39, stream.mode_index], abs=1e-4)
+    export_model(est, tmp_path / "m.pt2", format="pt2", sampling_rate=RATE)
+    for artifact in ("m.onnx", "m.pt2"):
+        stream = StreamingPredictor.from_artifact(tmp_path / artifact, task="auto",
+                                                  switcher=SWITCHING)
+        for x in stitched[:40]:
+            stream.step(x)
+        assert stream.confidence == pytest.approx(proba[39, stream.mode_index], abs=1e-4)
 
     save_model(est, tmp_path / "m.skp")
     loaded = load_model(tmp_path / "m.skp")

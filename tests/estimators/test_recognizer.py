@@ -181,7 +181,7 @@ def test_recognizer_window_is_validated():
 @pytest.mark.parametrize(("window", "span", "setting", "expected"), [
     (8, None, None, (None, None)), (8, 4, None, (None, 4)), (8, 8, None, (None, None)),
     (8, 12, 3, (3, None)), (8, 4, 2, (2, 4)), (8, 4, 4, (None, 4)), (8, 4, 6, (None, 4)),
-    (32, 16, "auto", (None, 16)), (8, 6, "auto", (4, 6))])
+    (32, 16, "auto", (8, 16)), (8, 6, "auto", (3, 6)), (8, 3, "auto", (None, 3))])
 def test_recognizer_span_sets_what_the_summary_reads(window, span, setting, expected):
     from skprospective.estimators._recognizer import summary_length, summary_span
 

@@ -104,6 +104,8 @@ def test_perfect_decisions_score_perfectly():
 def test_metrics_refuse_mismatched_lengths():
     with pytest.raises(ValueError, match="same length"):
         mode_metrics(["a", "b"], ["a"], sample_rate=10)
+    with pytest.raises(ValueError, match="steady_after"):
+        mode_metrics(["a", "b"], ["a", "b"], sample_rate=10, steady_after=-0.1)
 
 
 def _two_modes():
