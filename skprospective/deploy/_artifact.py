@@ -187,6 +187,8 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
         ``sampling_rate_hz``, ``tasks``, ``shared_head``, ``n_outputs``,
         ``output_names``, ``units``, ``y_1d``, ``input``, ``output``, ``recognizer``
         (its kind, ``"features"``, ``"summary"`` or ``"windows"``, or None),
+        ``recognizer_settings`` (a summary recogniser's resolved ``recognizer_window``
+        and ``recognizer_span``, None for the whole window; None for other kinds),
         ``task_proba`` (the second output's description, or None) and
         ``content_sha256`` (SHA-256 of the graph's tensors and the other metadata:
         equal for the ONNX and the ``.pt2`` artifact of the same model and tasks).
@@ -325,6 +327,10 @@ def _metadata(estimator, labels, sampling_rate, output_names, units, recognizer=
                    "meaning": "raw joint angles (training target units); axis 1 follows "
                               "tasks"},
         "recognizer": None if recognizer is None else str(recognizer.kind),
+        # What a summary recogniser reads (its estimator's resolved recognizer_window
+        # and recognizer_span, None: the whole window).
+        "recognizer_settings": None if not isinstance(recognizer, SummaryClassifier) else {
+            "recognizer_window": recognizer.length, "recognizer_span": recognizer.span},
         "task_proba": None if recognizer is None else {
             "name": PROBA_NAME, "dtype": "float32", "shape": ["batch", len(labels)],
             "meaning": "mode recogniser's probability of each task (axis 1 follows tasks; "

@@ -209,6 +209,8 @@ def test_artifact_carries_the_recogniser_and_streams_task_free(modes_model, stit
     path = tmp_path / f"modes.{fmt}"
     meta = export_model(modes_model, path, format=fmt, sampling_rate=RATE)
     assert meta["recognizer"] == modes_model.recognizer_.kind == "summary"  # the default
+    assert meta["recognizer_settings"] == {"recognizer_window": None,
+                                           "recognizer_span": None}  # the whole window
     assert meta["task_proba"]["shape"] == ["batch", 2]
     eager = StreamingPredictor(modes_model, task="auto", switcher=SWITCHING)
     device = StreamingPredictor.from_artifact(path, task="auto", switcher=SWITCHING)
@@ -227,6 +229,7 @@ def test_recogniser_choices_at_export(modes_model, ankle_model, tmp_path):
     fixed = tmp_path / "fixed.pt2"
     meta = export_model(modes_model, fixed, format="pt2", recognizer=False)
     assert meta["recognizer"] is None and meta["task_proba"] is None
+    assert meta["recognizer_settings"] is None
     device = StreamingPredictor.from_artifact(fixed, task="fast")
     assert not device.has_recognizer
     with pytest.raises(ValueError, match="exported without"):
@@ -453,7 +456,9 @@ def test_a_span_recogniser_exports_saves_and_loads(stitched, tmp_path, window_se
     assert (est.recognizer_.span, est.recognizer_.length) == (4, window_setting)
     proba = est.predict_task_proba(stitched)
 
-    export_model(est, tmp_path / "m.onnx", sampling_rate=RATE)
+    meta = export_model(est, tmp_path / "m.onnx", sampling_rate=RATE)
+    assert meta["recognizer_settings"] == {"recognizer_window": window_setting,
+                                           "recognizer_span": 4}
     windows = stitched[causal_window_indices(len(stitched), est.window)].astype(np.float32)
     session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
     np.testing.assert_allclose(session.run(["task_proba"], {"windows": windows})[0], proba,
