@@ -83,20 +83,28 @@ def sub_window_rows(model, X, y, task, rate, steady):
             model.recognizer_ = fit_recognizer(model, windows, labels, seed + 104729)
             per_window, switched, steady_accuracy = recognition(
                 model, model.predict_task_proba(X), task, rate, steady)
-            m = mode_metrics(task, switched, rate, labels=list(model.tasks_))
             rows.append({"length": length, "span": span,
                          "steady_accuracy": steady_accuracy,
-                         "switched_accuracy": m["balanced_accuracy"],
-                         "switched_delay": m["mean_switch_delay"],
-                         "switched_false_per_min": m["false_switches_per_minute"],
-                         "switched_steady_false_per_min":
-                             m["steady_false_switches_per_minute"],
+                         **decision_scores(model, task, switched, rate, "switched_"),
                          "r2_auto": r2(y, model.predict(X, task=per_window)),
                          "r2_switched": r2(y, model.predict(X, task=switched)),
                          "r2_soft": r2(y, model.predict(X, task="soft"))})
     finally:
         model.recognizer_window, model.recognizer_span, model.recognizer_ = original
     return rows
+
+
+def decision_scores(model, task, decided, rate, prefix="", missed=False):
+    """The :func:`mode_metrics` of ``decided`` that the records keep, keys prefixed
+    (with ``missed``, the number of true changes never followed too)."""
+    m = mode_metrics(task, decided, rate, labels=list(model.tasks_))
+    scores = {f"{prefix}accuracy": m["balanced_accuracy"],
+              f"{prefix}delay": m["mean_switch_delay"],
+              f"{prefix}false_per_min": m["false_switches_per_minute"],
+              f"{prefix}steady_false_per_min": m["steady_false_switches_per_minute"]}
+    if missed:
+        scores[f"{prefix}missed"] = m["missed_changes"]
+    return scores
 
 
 def recognition(model, proba, task, rate, steady):
@@ -139,25 +147,15 @@ def cell(dataset, stream_name, stream, seed, overrides):
     row = {"dataset": dataset, "stream": stream_name, "seed": seed, "fit_seconds": seconds,
            "minutes": len(task) / rate / 60, "steady_accuracy": steady_accuracy}
     for name, decided in (("auto", per_window), ("switched", switched)):
-        m = mode_metrics(task, decided, rate, labels=list(model.tasks_))
-        row.update({f"{name}_accuracy": m["balanced_accuracy"],
-                    f"{name}_delay": m["mean_switch_delay"],
-                    f"{name}_missed": m["missed_changes"],
-                    f"{name}_false_per_min": m["false_switches_per_minute"],
-                    f"{name}_steady_false_per_min": m["steady_false_switches_per_minute"]})
+        row.update(decision_scores(model, task, decided, rate, f"{name}_", missed=True))
     # Other decision settings on the same probabilities (no retraining): the evidence for
     # the switcher's defaults.
     row["decisions"] = []
     for threshold, dwell, period in DECISION_GRID:
         decided = decide_modes(proba, model.tasks_, rate, threshold=threshold, dwell=dwell,
                                period=period)
-        m = mode_metrics(task, decided, rate, labels=list(model.tasks_))
         row["decisions"].append({"threshold": threshold, "dwell": dwell, "period": period,
-                                 "accuracy": m["balanced_accuracy"],
-                                 "delay": m["mean_switch_delay"],
-                                 "false_per_min": m["false_switches_per_minute"],
-                                 "steady_false_per_min":
-                                     m["steady_false_switches_per_minute"],
+                                 **decision_scores(model, task, decided, rate),
                                  "r2": r2(y, model.predict(X, task=decided))})
     row["recognizer_length"] = getattr(model.recognizer_, "length", None)
     row["recognizer_span"] = getattr(model.recognizer_, "span", None)

@@ -344,13 +344,10 @@ class FoldedSummaryClassifier(nn.Module):
         bias = bias - weight @ classifier.stat_mean.double()
         self.n_features = n_stats // 5
         self.length, self.span = classifier.length, classifier.span
-        # Rows statistic-major, (5 statistics, F), as summary_statistics lays them out for
-        # sub-windows; channel-major, (F, 5), as _channel_statistics does for the whole
-        # window (only the one a forward uses is in an exported graph).
-        self.register_buffer("weight", weight.T.float().contiguous())
-        channels = weight.T.reshape(5, self.n_features, -1).transpose(0, 1)
-        self.register_buffer("channel_weight",
-                             channels.reshape(n_stats, -1).float().contiguous())
+        weight = weight.T  # (5 statistics x F, n_columns): summary_statistics' order
+        if self.length is None:  # one summary: _channel_statistics' order, (F x 5)
+            weight = weight.reshape(5, self.n_features, -1).transpose(0, 1)
+        self.register_buffer("weight", weight.reshape(n_stats, -1).float().contiguous())
         self.register_buffer("bias", bias.float())
         self.eps = 1e-6
 
@@ -368,16 +365,16 @@ class FoldedSummaryClassifier(nn.Module):
             Unnormalised log-probabilities of the kept tasks.
         """
         reads = windows.shape[1] if self.span is None else min(self.span, windows.shape[1])
-        # addmm: one Gemm in ONNX instead of MatMul and Add.
-        if self.length is not None and self.length < reads:
+        if self.length is None:
+            # Transposed first, sliced after: the transpose is the TCN's own, shared.
+            stats = _channel_statistics(windows.transpose(1, 2)[..., -reads:], self.eps)
+            flat = stats.reshape(stats.shape[0], 5 * self.n_features)
+        else:
             # Not the layer-norm form: on the gathered (batch, positions, length, F)
             # tensor its transpose made the ONNX step 2.4 times as slow.
-            return torch.addmm(self.bias, sliding_statistics(windows[:, -reads:], self.length),
-                               self.weight)
-        # Transposed first, sliced after: the transpose is the TCN's own, shared.
-        stats = _channel_statistics(windows.transpose(1, 2)[..., -reads:], self.eps)
-        return torch.addmm(self.bias, stats.reshape(stats.shape[0], 5 * self.n_features),
-                           self.channel_weight)
+            flat = summary_statistics(windows[:, -reads:], self.length)
+        # addmm: one Gemm in ONNX instead of MatMul and Add.
+        return torch.addmm(self.bias, flat, self.weight)
 
 
 __all__ = ["FeatureClassifier", "FoldedSummaryClassifier", "SummaryClassifier",

@@ -63,19 +63,28 @@ def test_sliding_statistics_average_every_sub_window(n_features, window, seed, d
                                rtol=1e-4, atol=1e-4)
 
 
+def fitted_twins(n_features, n_tasks, window, seed, twin, **params):
+    """A ``SummaryClassifier(**params)`` with random weights, scaled on random windows, the
+    same weights in ``SummaryClassifier(**twin)``, and the generator to draw more from."""
+    generator = torch.Generator().manual_seed(seed)
+    module = SummaryClassifier(n_features, n_tasks, **params)
+    with torch.no_grad():
+        module.out.weight.normal_(generator=generator)
+    module.fit_scaling(torch.randn(40, window, n_features, generator=generator))
+    other = SummaryClassifier(n_features, n_tasks, **twin)
+    other.load_state_dict(module.state_dict())
+    return module, other, generator
+
+
 @settings(max_examples=30, deadline=None)
 @given(n_features=st.integers(1, 4), window=st.integers(2, 24), n_tasks=st.integers(2, 5),
        seed=st.integers(0, 2**16), data=st.data())
 def test_a_sub_window_recogniser_averages_its_sub_windows_logits(n_features, window,
                                                                  n_tasks, seed, data):
     length = data.draw(st.integers(1, window - 1))
-    generator = torch.Generator().manual_seed(seed)
-    module = SummaryClassifier(n_features, n_tasks, length=length)
-    with torch.no_grad():
-        module.out.weight.normal_(generator=generator)
-    module.fit_scaling(torch.randn(40, window, n_features, generator=generator))
-    whole = SummaryClassifier(n_features, n_tasks)  # the same model, one sub-window at a time
-    whole.load_state_dict(module.state_dict())
+    # The twin: the same model, one sub-window at a time.
+    module, whole, generator = fitted_twins(n_features, n_tasks, window, seed, {},
+                                            length=length)
     windows = torch.randn(6, window, n_features, generator=generator)
     with torch.no_grad():
         expected = torch.stack([whole(windows[:, end - length:end])
@@ -103,13 +112,8 @@ def test_a_span_recogniser_is_the_same_model_on_the_newest_samples(n_features, w
                                                                    n_tasks, seed, data):
     span = data.draw(st.integers(1, window - 1))
     length = data.draw(st.one_of(st.none(), st.integers(1, span)))
-    generator = torch.Generator().manual_seed(seed)
-    module = SummaryClassifier(n_features, n_tasks, length=length, span=span)
-    with torch.no_grad():
-        module.out.weight.normal_(generator=generator)
-    module.fit_scaling(torch.randn(40, window, n_features, generator=generator))
-    unspanned = SummaryClassifier(n_features, n_tasks, length=length)
-    unspanned.load_state_dict(module.state_dict())
+    module, unspanned, generator = fitted_twins(n_features, n_tasks, window, seed,
+                                                {"length": length}, length=length, span=span)
     windows = torch.randn(6, window, n_features, generator=generator)
     with torch.no_grad():
         expected = unspanned(windows[:, -span:])
