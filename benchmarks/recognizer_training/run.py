@@ -1,18 +1,21 @@
 """Mode recogniser: solvers and forms of the summary classifier, fitted on the same windows.
 
-The summary recogniser (``recognizer="summary"``) is a multinomial logistic regression of
-per-channel window statistics. For each standard scenario and seed a
+The summary recogniser (``recognizer="summary"``) is a linear classifier of per-channel
+window statistics. For each standard scenario and seed a
 ``TaskIncrementalRegressor`` (replay) learns the tasks in order; the windows it hands its
 recogniser after the last task (that task's windows and the replay samples of the
 earlier ones) are recorded, and every candidate of :data:`SOLVERS` is fitted on exactly
-those windows: the network loop's Adam (lr 1e-3, batch 256, at most 60 epochs, patience
-5; the default until 20cbafa); lbfgs on the whole window at ``C=1`` (the default) and
-``C=0.1``; and lbfgs on sub-windows of 8, 12, 16 and 24 samples
+those windows: shrinkage LDA (``recognizer_classifier="lda"``, the default: Ledoit-Wolf
+shrinkage, equal priors) on the whole window, on sub-windows and on shorter spans; the
+network loop's Adam on the logistic loss (lr 1e-3, batch 256, at most 60 epochs,
+patience 5; the default until 20cbafa); the logistic regression solved by lbfgs
+(``recognizer_classifier="logistic"``, the default before LDA) on the whole window at
+``C=1`` and ``C=0.1``, and on sub-windows of 8, 12, 16 and 24 samples
 (``recognizer_window``: fitted on the newest L samples of each window, logits averaged
 over the window's sub-windows; 16, half the window, is ``"auto"``), some at
 ``C=0.1`` and ``0.01``, some averaged over the newest 16 to 24 samples only (a shorter
-span, ``recognizer_span``).
-Classes are weighted by inverse frequency throughout. Each is scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
+span, ``recognizer_span``). Classes count equally throughout (LDA's priors, the
+logistic loss's inverse-frequency weights). Each is scored as ``benchmarks/task_free`` scores the estimator: the held-out end of every task
 stitched twice into one stream, balanced accuracy on steady-state windows (more than
 0.3 s after a true change), and decisions over time (probability >= 0.8 for 0.1 s):
 accuracy, mean switch delay, false switches per minute of the stream and, of them, those
@@ -50,7 +53,12 @@ from skprospective import TaskIncrementalRegressor
 from skprospective._provenance import code_revision
 from skprospective.deploy import decide_modes
 from skprospective.estimators._engine import train_module
-from skprospective.estimators._recognizer import class_weights, fit_logistic, new_recognizer
+from skprospective.estimators._recognizer import (
+    class_weights,
+    fit_lda,
+    fit_logistic,
+    new_recognizer,
+)
 from skprospective.evaluation import (
     BENCHMARKS,
     benchmark_streams,
@@ -70,8 +78,13 @@ DECISIONS = [(t, d) for t in (0.5, 0.6, 0.7, 0.8) for d in (0.05, 0.1, 0.2)]
 #: averaged over the sub-windows inside the newest ``span`` samples of each window (32:
 #: the whole window, the default; shorter: ``recognizer_span``).
 SOLVERS = {
+    "LDA, whole window (the default)": ("lda", None, None, 32),
+    "LDA, sub-windows of 8": ("lda", 8, None, 32),
+    "LDA, sub-windows of 16 (\"auto\": half the window)": ("lda", 16, None, 32),
+    "LDA, sub-windows of 8 over the newest 16 samples": ("lda", 8, None, 16),
+    "LDA, one summary of the newest 16 samples": ("lda", 16, None, 16),
     "adam (60 epochs, whole window; the default before 20cbafa)": ("adam", None, 1.0, 32),
-    "lbfgs, whole window (the default)": ("lbfgs", None, 1.0, 32),
+    "lbfgs, whole window (logistic, the default before LDA)": ("lbfgs", None, 1.0, 32),
     "lbfgs, whole window, C=0.1": ("lbfgs", None, 0.1, 32),
     "lbfgs, sub-windows of 8": ("lbfgs", 8, 1.0, 32),
     "lbfgs, sub-windows of 12": ("lbfgs", 12, 1.0, 32),
@@ -86,9 +99,10 @@ SOLVERS = {
     "lbfgs, one summary of the newest 16 samples": ("lbfgs", 16, 1.0, 16),
 }
 #: What every other candidate is compared with, cell by cell.
-DEFAULT = "lbfgs, whole window (the default)"
+DEFAULT = "LDA, whole window (the default)"
 #: Candidates whose decisions are also scored at every setting of :data:`DECISIONS`.
-SHORTLIST = [DEFAULT, "lbfgs, sub-windows of 16 (\"auto\": half the window)",
+SHORTLIST = [DEFAULT, "LDA, sub-windows of 8 over the newest 16 samples",
+             "lbfgs, whole window (logistic, the default before LDA)",
              "lbfgs, sub-windows of 12, C=0.01",
              "lbfgs, sub-windows of 8 over the newest 16 samples"]
 
@@ -129,7 +143,9 @@ def solve(estimator, windows, labels, candidate, seed):
     module = new_recognizer(estimator, "summary", n_tasks, length=length,
                             span=span if span < estimator.window else None)
     inputs = module.fit_scaling(windows)
-    if solver == "lbfgs":
+    if solver == "lda":
+        fit_lda(module.out, inputs.double().numpy(), labels.numpy())
+    elif solver == "lbfgs":
         fit_logistic(module.out, inputs.double().numpy(), labels.numpy(),
                      weight.double().numpy(), C=C)
     else:
@@ -195,7 +211,7 @@ def render(results):
              f">= {THRESHOLD} for {DWELL} s; steady state: more than {STEADY} s after a true "
              "change. Mean ± sd over seeds of the mean over the dataset's streams (Hamner: "
              "7 subjects). Δ: steady-state accuracy minus that "
-             "(seed and stream) of the default, the whole-window lbfgs: mean, cells where it is "
+             "(seed and stream) of the default, the whole-window LDA: mean, cells where it is "
              "higher, and the Wilcoxon signed-rank p over cells.", "",
              "| dataset | candidate | " + " | ".join(t for _, t in METRICS) + " | Δ steady, "
              "higher in, p |", "|---|---|" + "---|" * (len(METRICS) + 1)]

@@ -50,10 +50,12 @@ THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
 #: the recogniser only every period (``ModeSwitcher(period=)``) at the default decisions.
 DECISION_GRID = ([(t, d, None) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
                  + [(THRESHOLD, DWELL, p) for p in (0.02, 0.05, 0.1)])
-#: (``recognizer_window``, ``recognizer_span``) pairs refitted on the same model's last
-#: recogniser training set (paired: same regression, same windows and labels, same
-#: seed); None: the whole window.
-SUB_WINDOWS = ((None, None), (8, None), (12, None), (16, None), (8, 16))
+#: (``recognizer_classifier``, ``recognizer_window``, ``recognizer_span``) settings
+#: refitted on the same model's last recogniser training set (paired: same regression,
+#: same windows and labels, same seed); None: the whole window. The first is the default.
+SUB_WINDOWS = (("lda", None, None), ("lda", 8, None), ("lda", 12, None),
+               ("lda", 16, None), ("lda", 8, 16), ("logistic", None, None),
+               ("logistic", 8, 16))
 
 
 class RecordingRegressor(TaskIncrementalRegressor):
@@ -75,22 +77,25 @@ def sub_window_rows(model, X, y, task, rate, steady):
     parts, seed = model.recognizer_parts_
     windows = torch.cat([w for w, _ in parts])
     labels = torch.cat([torch.full((len(w),), i, dtype=torch.long) for w, i in parts])
-    original = (model.recognizer_window, model.recognizer_span, model.recognizer_)
+    original = (model.recognizer_classifier, model.recognizer_window, model.recognizer_span,
+                model.recognizer_)
     rows = []
     try:
-        for length, span in SUB_WINDOWS:
+        for classifier, length, span in SUB_WINDOWS:
+            model.recognizer_classifier = classifier
             model.recognizer_window, model.recognizer_span = length, span
             model.recognizer_ = fit_recognizer(model, windows, labels, seed + 104729)
             per_window, switched, steady_accuracy = recognition(
                 model, model.predict_task_proba(X), task, rate, steady)
-            rows.append({"length": length, "span": span,
+            rows.append({"classifier": classifier, "length": length, "span": span,
                          "steady_accuracy": steady_accuracy,
                          **decision_scores(model, task, switched, rate, "switched_"),
                          "r2_auto": r2(y, model.predict(X, task=per_window)),
                          "r2_switched": r2(y, model.predict(X, task=switched)),
                          "r2_soft": r2(y, model.predict(X, task="soft"))})
     finally:
-        model.recognizer_window, model.recognizer_span, model.recognizer_ = original
+        (model.recognizer_classifier, model.recognizer_window, model.recognizer_span,
+         model.recognizer_) = original
     return rows
 
 
@@ -157,6 +162,7 @@ def cell(dataset, stream_name, stream, seed, overrides):
         row["decisions"].append({"threshold": threshold, "dwell": dwell, "period": period,
                                  **decision_scores(model, task, decided, rate),
                                  "r2": r2(y, model.predict(X, task=decided))})
+    row["recognizer_classifier"] = model.recognizer_classifier
     row["recognizer_length"] = getattr(model.recognizer_, "length", None)
     row["recognizer_span"] = getattr(model.recognizer_, "span", None)
     row["sub_windows"] = (sub_window_rows(model, X, y, task, rate, steady)
@@ -169,6 +175,9 @@ def cell(dataset, stream_name, stream, seed, overrides):
         row[f"rmse_{name}"] = rmse(y, pred)
     return row
 
+
+#: How the tables name each ``recognizer_classifier``.
+CLASSIFIERS = {"lda": "LDA", "logistic": "logistic"}
 
 COLUMNS = [("steady_accuracy", "steady-state accuracy (per window)"),
            ("switched_accuracy", "accuracy (switched)"),
@@ -213,6 +222,10 @@ def render(results):
                      if len(per_seed) > 1 else f"{per_seed[c].mean():.3f}" for c, _ in COLUMNS]
             label = kind
             if kind == "summary":  # records before recognizer_window: the whole window
+                # Records from before recognizer_classifier: the logistic regression.
+                classifier = part.get("recognizer_classifier",
+                                      pd.Series(dtype=object)).dropna()
+                label += f", {CLASSIFIERS[classifier.iloc[0] if len(classifier) else 'logistic']}"
                 lengths = part.get("recognizer_length", pd.Series(dtype=float)).dropna()
                 spans = part.get("recognizer_span", pd.Series(dtype=float)).dropna()
                 reads = (f" over the newest {int(spans.iloc[0])}" if len(spans)
@@ -227,14 +240,20 @@ def render(results):
 
 
 def sub_window_table(frame):
-    """Each summary sub-window length against the whole window, paired per cell."""
+    """Each summary classifier and sub-window length against the model's own recogniser
+    (its classifier on the whole window), paired per cell."""
     from scipy.stats import wilcoxon
 
-    rows = nested_rows(frame, "sub_windows", dict.fromkeys(
-        ["dataset", "stream", "seed", "revision"]))
+    rows = nested_rows(frame, "sub_windows", {
+        **dict.fromkeys(["dataset", "stream", "seed", "revision"]),
+        "recognizer_classifier": "logistic"})  # records from before the parameter
     if not rows:
         return []
     table = pd.DataFrame(rows)
+    if "classifier" not in table:
+        table["classifier"] = None
+    table["classifier"] = table["classifier"].astype(object).fillna("logistic")
+    table["recognizer_classifier"] = table["recognizer_classifier"].fillna("logistic")
     table["length"] = table["length"].fillna(0).astype(int)  # 0: the whole window
     if "span" not in table:  # records from before recognizer_span
         table["span"] = np.nan
@@ -243,39 +262,44 @@ def sub_window_table(frame):
                "switched_false_per_min", "switched_steady_false_per_min", "r2_auto",
                "r2_switched", "r2_soft"]
     table = table.reindex(columns=[*table.columns.drop(metrics, errors="ignore"), *metrics])
-    lines = ["", "## Summary sub-windows (`recognizer_window`, same models)", "",
+    lines = ["", "## Summary classifiers and sub-windows (same models)", "",
              "Per cell, the summary recogniser refitted on the very windows and labels its "
-             "model's last recogniser learned from, with `recognizer_window` L (– : one "
+             "model's last recogniser learned from, with `recognizer_classifier` (LDA, the "
+             "default, or the logistic regression, the default before it), "
+             "`recognizer_window` L (– : one "
              "summary of the whole window, the default; `\"auto\"` is 16 of the 32 "
              "samples) and `recognizer_span` (\"over the newest S\": the sub-windows "
              "inside the newest S samples only); decisions as above. "
              "Mean ± sd over cells (seeds; on Hamner seeds × subjects); Δ: steady-state "
-             "accuracy minus the "
-             "whole window's in the same cell, with the Wilcoxon signed-rank p over cells.",
-             "", "| dataset | L | cells | steady-state accuracy | Δ steady (p) | accuracy "
+             "accuracy minus the model's own recogniser's (its classifier, whole window) "
+             "in the same cell, with the Wilcoxon signed-rank p over cells.",
+             "", "| dataset | classifier | L | cells | steady-state accuracy | Δ steady (p) | accuracy "
              "(switched) | switch delay s | false switches / min | of them in steady "
              "locomotion, per min of it | R² auto | R² switched | R² soft | code |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
         if part.empty:
             continue
         key = ["stream", "seed"]
-        base = part[(part["length"] == 0) & (part["span"] == 0)].set_index(key)[
+        own = part["classifier"] == part["recognizer_classifier"]
+        base = part[own & (part["length"] == 0) & (part["span"] == 0)].set_index(key)[
             "steady_accuracy"]
-        for (length, span), group in part.groupby(["length", "span"], sort=True):
+        for (classifier, length, span), group in part.groupby(
+                ["classifier", "length", "span"], sort=True):
             cells = ["–" if group[m].isna().all() else  # older records lack a metric
                      f"{group[m].mean():.3f} ± {group[m].std(ddof=1):.3f}"
                      if len(group) > 1 else f"{group[m].mean():.3f}" for m in metrics]
             delta = "–"
-            if length or span:
+            if length or span or classifier != group["recognizer_classifier"].iloc[0]:
                 diff = (group.set_index(key)["steady_accuracy"] - base).dropna()
                 p = wilcoxon(diff).pvalue if len(diff) >= 5 and diff.abs().sum() else np.nan
                 delta = f"{diff.mean():+.3f} (p {p:.3g})"
             revisions = ",".join(sorted(set(group["revision"])))
             label = (f"{length or 'one summary'} over the newest {span}" if span
                      else f"{length or '–'}")
-            lines.append(f"| {dataset} | {label} | {len(group)} | {cells[0]} | "
+            lines.append(f"| {dataset} | {CLASSIFIERS[classifier]} | {label} | "
+                         f"{len(group)} | {cells[0]} | "
                          f"{delta} | " + " | ".join(cells[1:]) + f" | {revisions} |")
     return lines
 

@@ -140,10 +140,9 @@ BASE_PARAMETERS = """\
     recognizer : {"summary", "features", "windows"} or None, default="summary"
         The mode recogniser learned with the tasks, so that ``predict(X, task="auto")``
         can route each window to the head of its recognised task (task-free inference).
-        ``"summary"``: a linear classifier (multinomial logistic regression) of each
-        channel's mean, sd, newest value, minimum and maximum over the window, solved to
-        its optimum (scikit-learn's lbfgs, ``C=1``; ``benchmarks/recognizer_training/``
-        measures it against Adam epochs); few parameters, so it generalises from a few
+        ``"summary"``: a linear classifier (see ``recognizer_classifier``) of each
+        channel's mean, sd, newest value, minimum and maximum over the window, solved in
+        closed form or to its optimum; few parameters, so it generalises from a few
         trials per mode.
         ``"features"``: a small classifier on the shared backbone's features (nearly free
         at inference: the features are computed anyway, but they are shaped for the
@@ -164,7 +163,7 @@ BASE_PARAMETERS = """\
     recognizer_window : int, "auto" or None, default=None
         Samples per summary of the ``"summary"`` recogniser (the other kinds ignore it).
         None: one summary of all it reads (the whole ``window``, or the newest
-        ``recognizer_span`` samples). An int ``L`` below that: the logistic regression
+        ``recognizer_span`` samples). An int ``L`` below that: the linear classifier
         is fitted on the newest ``L`` samples of each training window, and a window's
         logits are the mean of those of its sub-windows of ``L`` samples (``window - L +
         1`` of them, or ``recognizer_span - L + 1``; ``SummaryClassifier(length=L)``):
@@ -189,6 +188,20 @@ BASE_PARAMETERS = """\
         dataset (a short span switches sooner where the modes differ clearly, as the
         CMU clips and the running speeds do, and with more false switches, and it
         cannot tell EPIC's neighbouring treadmill speeds apart).
+    recognizer_classifier : {"lda", "logistic"}, default="lda"
+        The linear classifier of the ``"summary"`` recogniser's statistics (the other
+        kinds ignore it). ``"lda"``: linear discriminant analysis, one covariance pooled
+        over the modes and shrunk by the Ledoit-Wolf estimate, equal priors
+        (scikit-learn's ``LinearDiscriminantAnalysis(solver="lsqr",
+        shrinkage="auto")``), solved in closed form: the classic classifier of
+        prosthesis intent recognition. ``"logistic"``: the L2 multinomial logistic
+        regression solved by lbfgs (``C=1``, classes weighted by inverse frequency), the
+        default before LDA. Both give the same linear layer, so the artifact and its
+        step cost do not change. ``benchmarks/recognizer_training/results.md`` compares
+        them on the same windows of every shared dataset, and
+        ``benchmarks/task_free/results.md`` on the task-free streams (LDA recognises the
+        modes better in steady state and switches sooner on each; its probabilities are
+        sharper, so a short misrecognition passes the decision threshold more often).
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's
@@ -297,6 +310,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         "recognizer_window": [Interval(Integral, 1, None, closed="left"),
                               StrOptions({"auto"}), None],
         "recognizer_span": [Interval(Integral, 1, None, closed="left"), None],
+        "recognizer_classifier": [StrOptions({"lda", "logistic"})],
         "callbacks": [list, None],
         "random_state": ["random_state"],
         "n_threads": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
@@ -332,6 +346,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         recognizer_epochs=60,
         recognizer_window=None,
         recognizer_span=None,
+        recognizer_classifier="lda",
         n_threads="auto",
         verbose=0,
     ):
@@ -360,6 +375,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         self.recognizer_epochs = recognizer_epochs
         self.recognizer_window = recognizer_window
         self.recognizer_span = recognizer_span
+        self.recognizer_classifier = recognizer_classifier
         self.n_threads = n_threads
         self.verbose = verbose
 

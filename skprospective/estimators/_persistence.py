@@ -70,9 +70,10 @@ def _plain_params(estimator):
 
 
 def _restored_params(params):
-    # Files from before recognizer_window and recognizer_span hold whole-window summary
-    # recognisers.
-    params = {"recognizer_window": None, "recognizer_span": None, **params}
+    # Files from before recognizer_window, recognizer_span and recognizer_classifier
+    # hold whole-window summary recognisers fitted as logistic regressions.
+    params = {"recognizer_window": None, "recognizer_span": None,
+              "recognizer_classifier": "logistic", **params}
     strategy = params.get("strategy")
     if isinstance(strategy, dict):
         params = {**params, "strategy": _STRATEGY_CLASSES[strategy["class"]](

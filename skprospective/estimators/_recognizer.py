@@ -86,10 +86,14 @@ def fit_recognizer(estimator, windows, labels, seed):
         module = new_recognizer(estimator, kind, n_tasks, length=summary_length(estimator),
                                 span=summary_span(estimator))
         if kind == "summary":
-            # The statistics have no parameters: compute them once and solve the convex
-            # problem to its optimum (Adam's 60 epochs stopped far from it).
-            fit_logistic(module.out, module.fit_scaling(windows).double().numpy(),
-                         labels.numpy(), weight.double().numpy())
+            # The statistics have no parameters: compute them once and solve the linear
+            # classifier in closed form or to its optimum (Adam's 60 epochs stopped far
+            # from the logistic regression's).
+            inputs = module.fit_scaling(windows).double().numpy()
+            if estimator.recognizer_classifier == "lda":
+                fit_lda(module.out, inputs, labels.numpy())
+            else:
+                fit_logistic(module.out, inputs, labels.numpy(), weight.double().numpy())
             return module.eval()
         trained = module
         if kind == "windows":
@@ -122,6 +126,39 @@ def fit_logistic(layer, inputs, labels, class_weight, C=1.0):
         model = LogisticRegression(C=C, max_iter=5000)
         model.fit(inputs, labels, sample_weight=class_weight[labels])
         if len(present) == 2:  # scikit-learn's binary form: one logit, split symmetrically
+            coef[present] = np.vstack([-model.coef_[0], model.coef_[0]]) / 2
+            bias[present] = np.array([-model.intercept_[0], model.intercept_[0]]) / 2
+        else:
+            coef[present], bias[present] = model.coef_, model.intercept_
+    with torch.no_grad():
+        layer.weight.copy_(torch.as_tensor(coef, dtype=layer.weight.dtype))
+        layer.bias.copy_(torch.as_tensor(bias, dtype=layer.bias.dtype))
+
+
+def fit_lda(layer, inputs, labels):
+    """Set a linear ``layer`` to a shrinkage linear discriminant analysis.
+
+    scikit-learn's ``LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto")``: one
+    covariance pooled over the classes, shrunk by the Ledoit-Wolf estimate, with equal
+    priors (as the logistic regression's inverse-frequency weights, so a task with only
+    its rehearsal samples counts as much as the task just learned). Its posterior is the
+    softmax of these logits (the logistic of one logit for two classes, split over two
+    rows as :func:`fit_logistic` does). Classes absent from ``labels`` get a bias that
+    gives them no probability. ``benchmarks/recognizer_training/`` compares it with the
+    logistic regression on the same windows.
+    """
+    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+
+    present = np.unique(labels)
+    coef = np.zeros((layer.out_features, inputs.shape[1]))
+    bias = np.full(layer.out_features, -1e4)  # absent classes: probability 0
+    if len(present) == 1:
+        bias[present] = 0.0
+    else:
+        model = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto",
+                                           priors=np.full(len(present), 1 / len(present)))
+        model.fit(inputs, labels)
+        if len(present) == 2:
             coef[present] = np.vstack([-model.coef_[0], model.coef_[0]]) / 2
             bias[present] = np.array([-model.intercept_[0], model.intercept_[0]]) / 2
         else:

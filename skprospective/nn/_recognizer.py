@@ -185,10 +185,11 @@ def summary_statistics(windows, length=None):
 class SummaryClassifier(nn.Module):
     """Task logits from a linear model of the window's per-channel summary statistics.
 
-    A multinomial logistic regression on each channel's mean, sd, newest value, minimum
-    and maximum over the window (standardised with the statistics of the training
-    windows, stored as buffers). Few parameters, so it generalises from a few trials per
-    mode, where a network on the features or on the raw window fits the trials
+    A linear classifier (the estimator fits it as a shrinkage LDA or a multinomial
+    logistic regression, ``recognizer_classifier``) of each channel's mean, sd, newest
+    value, minimum and maximum over the window (standardised with the statistics of the
+    training windows, stored as buffers). Few parameters, so it generalises from a few
+    trials per mode, where a network on the features or on the raw window fits the trials
     themselves (``benchmarks/task_free/results.md`` compares them); independent of the
     regression's backbone, so new tasks do not shift its inputs.
 

@@ -31,8 +31,10 @@ def test_sub_window_rows_refit_the_models_own_recogniser(stream):
     X, y, task = stitch_stream(stream, repeats=2)
     steady = steady_state_mask(task, RATE, after=0.3)
     rows = script.sub_window_rows(model, X, y, task, RATE, steady)
-    assert [(r["length"], r["span"]) for r in rows] == list(script.SUB_WINDOWS)
+    assert [(r["classifier"], r["length"], r["span"]) for r in rows] == list(
+        script.SUB_WINDOWS)
     # The model keeps its own recogniser and setting.
+    assert model.recognizer_classifier == "lda"
     assert model.recognizer_window is None and model.recognizer_.length is None
     assert model.recognizer_span is None and model.recognizer_.span is None
     np.testing.assert_array_equal(model.predict_task_proba(stitch_stream(stream)[0]), own)
@@ -45,19 +47,23 @@ def test_sub_window_rows_refit_the_models_own_recogniser(stream):
                                                abs=1e-9)
 
 
-def test_a_span_candidate_is_the_estimators_span_recogniser(stream):
-    """The recogniser benchmark's shorter spans are ``recognizer_span`` itself: solved on
-    the windows the estimator handed its recogniser, a candidate of sub-windows of 2 over
-    the newest 4 samples is the recogniser of an estimator fitted with those settings."""
+@pytest.mark.parametrize(("solver", "C", "classifier"), [("lda", None, "lda"),
+                                                         ("lbfgs", 1.0, "logistic")])
+def test_a_span_candidate_is_the_estimators_span_recogniser(stream, solver, C, classifier):
+    """The recogniser benchmark's shorter spans and its solvers are ``recognizer_span``
+    and ``recognizer_classifier`` themselves: solved on the windows the estimator handed
+    its recogniser, a candidate of sub-windows of 2 over the newest 4 samples is the
+    recogniser of an estimator fitted with those settings."""
     script = load_script("recognizer_training")
     model = script.TaskIncrementalRegressor(window=8, max_epochs=1, min_steps=0,
                                             recognizer_window=2, recognizer_span=4,
+                                            recognizer_classifier=classifier,
                                             random_state=0)
     with script.RecordHandover() as handed:
         for label, (X_tr, y_tr, *_) in stream.items():
             model.partial_fit(X_tr, y_tr, task=label)
     name = "test: sub-windows of 2 over the newest 4"
-    script.SOLVERS[name] = ("lbfgs", 2, 1.0, 4)
+    script.SOLVERS[name] = (solver, 2, C, 4)
     try:
         module = script.solve(model, handed.windows, handed.labels, name, 0)
     finally:

@@ -427,14 +427,17 @@ def test_a_sub_window_recogniser_exports_saves_and_loads(stitched, tmp_path):
     np.testing.assert_array_equal(loaded.predict_task_proba(stitched),
                                   est.predict_task_proba(stitched))
 
-    # An older file: no recognizer_window parameter, no saved length.
+    # An older file: no recognizer_window or recognizer_classifier parameter, no saved
+    # length: a whole-window logistic regression.
     save_model(whole, tmp_path / "old.skp")
     archive = torch.load(tmp_path / "old.skp", weights_only=True)
     archive["params"].pop("recognizer_window")
+    archive["params"].pop("recognizer_classifier")
     archive["state"]["recognizer"].pop("length", None)
     torch.save(archive, tmp_path / "old.skp")
     old = load_model(tmp_path / "old.skp")
     assert old.recognizer_window is None and old.recognizer_.length is None
+    assert old.recognizer_classifier == "logistic"
     np.testing.assert_array_equal(old.predict_task_proba(stitched),
                                   whole.predict_task_proba(stitched))
 

@@ -15,10 +15,12 @@ def three_tasks():
             np.asarray(bunch.task), np.asarray(bunch.sequence))
 
 
-@pytest.fixture(scope="module", params=["summary", "features", "windows"])
+@pytest.fixture(scope="module", params=["summary", "summary/logistic", "features",
+                                        "windows"])
 def fitted(request, three_tasks):
-    est = incremental(strategy="replay", recognizer=request.param, max_epochs=4,
-                      recognizer_epochs=30)
+    kind, _, classifier = request.param.partition("/")
+    est = incremental(strategy="replay", recognizer=kind, max_epochs=4,
+                      recognizer_epochs=30, recognizer_classifier=classifier or "lda")
     return learn(est, three_tasks), three_tasks
 
 
@@ -139,16 +141,46 @@ def test_summary_solver_equals_scikit_learns_logistic_regression(n_classes):
     np.testing.assert_allclose(ours, reference.predict_proba(inputs), atol=1e-5)
 
 
-def test_summary_solver_gives_absent_classes_no_probability():
+@pytest.mark.parametrize("n_classes", [2, 4])
+def test_summary_lda_equals_scikit_learns_shrinkage_lda(n_classes):
+    """The default summary classifier's layer gives the posterior of scikit-learn's
+    shrinkage LDA with equal priors, whatever the class frequencies, in the binary form
+    too."""
+    import torch
+    from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+
+    from skprospective.estimators._recognizer import fit_lda
+
+    rng = np.random.default_rng(0)
+    labels = np.minimum(rng.geometric(0.4, 300) - 1, n_classes - 1)  # unbalanced
+    inputs = rng.normal(size=(300, 6)) + labels[:, None] * [1.0, -0.5, 0, 0, 0, 0]
+    inputs[:, 5] = inputs[:, 4] + 1e-3 * rng.normal(size=300)  # nearly collinear
+    layer = torch.nn.Linear(6, n_classes)
+    fit_lda(layer, inputs, labels)
+    with torch.no_grad():
+        ours = torch.softmax(layer(torch.as_tensor(inputs, dtype=torch.float32)), 1).numpy()
+    reference = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto",
+                                           priors=np.full(n_classes, 1 / n_classes))
+    np.testing.assert_allclose(ours, reference.fit(inputs, labels).predict_proba(inputs),
+                               atol=1e-5)
+    frequent = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto").fit(inputs, labels)
+    assert not np.allclose(ours, frequent.predict_proba(inputs), atol=1e-3)
+
+
+@pytest.mark.parametrize("fitter", ["logistic", "lda"])
+def test_summary_solver_gives_absent_classes_no_probability(fitter):
     import torch
 
-    from skprospective.estimators._recognizer import fit_logistic
+    from skprospective.estimators._recognizer import fit_lda, fit_logistic
 
     rng = np.random.default_rng(1)
     inputs = rng.normal(size=(50, 3))
     for labels in (np.where(inputs[:, 0] > 0, 0, 2), np.full(50, 1)):
         layer = torch.nn.Linear(3, 3)
-        fit_logistic(layer, inputs, labels, np.ones(3))
+        if fitter == "lda":
+            fit_lda(layer, inputs, labels)
+        else:
+            fit_logistic(layer, inputs, labels, np.ones(3))
         with torch.no_grad():
             proba = torch.softmax(layer(torch.as_tensor(inputs, dtype=torch.float32)), 1)
         absent = sorted(set(range(3)) - set(labels))
@@ -191,6 +223,23 @@ def test_recognizer_span_sets_what_the_summary_reads(window, span, setting, expe
         X, y, task, sequence = make_gait()
         est.fit(X, y, task=task, sequence=sequence)
         assert (est.recognizer_.length, est.recognizer_.span) == expected
+
+
+def test_recognizer_classifier_chooses_the_summary_fit_and_is_validated(three_tasks):
+    """Both classifiers recognise the three tasks from the same windows, with different
+    layers and the same regression; anything else is a clear error."""
+    X, y, task, sequence = three_tasks
+    models = {c: learn(incremental(strategy="replay", max_epochs=2, recognizer_classifier=c),
+                       three_tasks) for c in ("lda", "logistic")}
+    lda, logistic = models["lda"], models["logistic"]
+    assert not np.allclose(lda.recognizer_.out.weight.detach().numpy(),
+                           logistic.recognizer_.out.weight.detach().numpy())
+    for est in models.values():
+        assert np.mean(est.predict_task(X, sequence=sequence) == task) > 0.9
+    np.testing.assert_array_equal(lda.predict(X, task=task, sequence=sequence),
+                                  logistic.predict(X, task=task, sequence=sequence))
+    with pytest.raises(ValueError, match="recognizer_classifier"):
+        incremental(recognizer_classifier="svm").fit(X[:200], y[:200], task=task[:200])
 
 
 def test_recognizer_span_is_validated():
