@@ -1,5 +1,7 @@
 """Training and running the mode recogniser that routes windows to task heads."""
 
+import warnings
+
 import numpy as np
 import torch
 from torch import nn
@@ -157,7 +159,10 @@ def fit_lda(layer, inputs, labels):
     else:
         model = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto",
                                            priors=np.full(len(present), 1 / len(present)))
-        model.fit(inputs, labels)
+        with warnings.catch_warnings():
+            # A task with one rehearsal sample has a covariance of zero: nothing to warn.
+            warnings.filterwarnings("ignore", "Only one sample available", UserWarning)
+            model.fit(inputs, labels)
         if len(present) == 2:
             coef[present] = np.vstack([-model.coef_[0], model.coef_[0]]) / 2
             bias[present] = np.array([-model.intercept_[0], model.intercept_[0]]) / 2

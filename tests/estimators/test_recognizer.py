@@ -167,6 +167,29 @@ def test_summary_lda_equals_scikit_learns_shrinkage_lda(n_classes):
     assert not np.allclose(ours, frequent.predict_proba(inputs), atol=1e-3)
 
 
+def test_summary_lda_takes_a_task_with_one_rehearsal_sample_quietly():
+    """A task kept by one rehearsal sample has no spread of its own: LDA pools the others'
+    covariance, warns nothing, and still recognises the sample's neighbourhood."""
+    import warnings
+
+    import torch
+
+    from skprospective.estimators._recognizer import fit_lda
+
+    rng = np.random.default_rng(2)
+    inputs = np.vstack([rng.normal(size=(60, 4)), [[6.0, 6.0, 0.0, 0.0]]])
+    labels = np.r_[np.zeros(60, dtype=int), 1]
+    layer = torch.nn.Linear(4, 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fit_lda(layer, inputs, labels)
+    with torch.no_grad():
+        proba = torch.softmax(layer(torch.tensor([[6.0, 6.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])),
+                              1).numpy()
+    assert np.isfinite(proba).all()
+    assert proba[0, 1] > 0.9 and proba[1, 0] > 0.9
+
+
 @pytest.mark.parametrize("fitter", ["logistic", "lda"])
 def test_summary_solver_gives_absent_classes_no_probability(fitter):
     import torch
