@@ -109,6 +109,29 @@ def fit_recognizer(estimator, windows, labels, seed):
     return module.eval()
 
 
+def _set_linear_classifier(layer, inputs, labels, fit):
+    """Set a linear ``layer`` to the linear classifier ``fit(inputs, labels)`` returns (a
+    fitted scikit-learn model with ``coef_`` and ``intercept_``). Classes absent from
+    ``labels`` get a bias that gives them no probability; one class present is certain;
+    scikit-learn's binary form (one logit) is split symmetrically over two rows, so the
+    softmax of the layer is the model's posterior in every case."""
+    present = np.unique(labels)
+    coef = np.zeros((layer.out_features, inputs.shape[1]))
+    bias = np.full(layer.out_features, -1e4)  # absent classes: probability 0
+    if len(present) == 1:
+        bias[present] = 0.0
+    else:
+        model = fit(inputs, labels)
+        if len(present) == 2:
+            coef[present] = np.vstack([-model.coef_[0], model.coef_[0]]) / 2
+            bias[present] = np.array([-model.intercept_[0], model.intercept_[0]]) / 2
+        else:
+            coef[present], bias[present] = model.coef_, model.intercept_
+    with torch.no_grad():
+        layer.weight.copy_(torch.as_tensor(coef, dtype=layer.weight.dtype))
+        layer.bias.copy_(torch.as_tensor(bias, dtype=layer.bias.dtype))
+
+
 def fit_logistic(layer, inputs, labels, class_weight, C=1.0):
     """Set a linear ``layer`` to an L2-regularised multinomial logistic regression.
 
@@ -119,22 +142,11 @@ def fit_logistic(layer, inputs, labels, class_weight, C=1.0):
     """
     from sklearn.linear_model import LogisticRegression
 
-    present = np.unique(labels)
-    coef = np.zeros((layer.out_features, inputs.shape[1]))
-    bias = np.full(layer.out_features, -1e4)  # absent classes: probability 0
-    if len(present) == 1:
-        bias[present] = 0.0
-    else:
-        model = LogisticRegression(C=C, max_iter=5000)
-        model.fit(inputs, labels, sample_weight=class_weight[labels])
-        if len(present) == 2:  # scikit-learn's binary form: one logit, split symmetrically
-            coef[present] = np.vstack([-model.coef_[0], model.coef_[0]]) / 2
-            bias[present] = np.array([-model.intercept_[0], model.intercept_[0]]) / 2
-        else:
-            coef[present], bias[present] = model.coef_, model.intercept_
-    with torch.no_grad():
-        layer.weight.copy_(torch.as_tensor(coef, dtype=layer.weight.dtype))
-        layer.bias.copy_(torch.as_tensor(bias, dtype=layer.bias.dtype))
+    def fit(inputs, labels):
+        return LogisticRegression(C=C, max_iter=5000).fit(
+            inputs, labels, sample_weight=class_weight[labels])
+
+    _set_linear_classifier(layer, inputs, labels, fit)
 
 
 def fit_lda(layer, inputs, labels):
@@ -151,26 +163,16 @@ def fit_lda(layer, inputs, labels):
     """
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
 
-    present = np.unique(labels)
-    coef = np.zeros((layer.out_features, inputs.shape[1]))
-    bias = np.full(layer.out_features, -1e4)  # absent classes: probability 0
-    if len(present) == 1:
-        bias[present] = 0.0
-    else:
+    def fit(inputs, labels):
+        n_classes = len(np.unique(labels))
         model = LinearDiscriminantAnalysis(solver="lsqr", shrinkage="auto",
-                                           priors=np.full(len(present), 1 / len(present)))
+                                           priors=np.full(n_classes, 1 / n_classes))
         with warnings.catch_warnings():
             # A task with one rehearsal sample has a covariance of zero: nothing to warn.
             warnings.filterwarnings("ignore", "Only one sample available", UserWarning)
-            model.fit(inputs, labels)
-        if len(present) == 2:
-            coef[present] = np.vstack([-model.coef_[0], model.coef_[0]]) / 2
-            bias[present] = np.array([-model.intercept_[0], model.intercept_[0]]) / 2
-        else:
-            coef[present], bias[present] = model.coef_, model.intercept_
-    with torch.no_grad():
-        layer.weight.copy_(torch.as_tensor(coef, dtype=layer.weight.dtype))
-        layer.bias.copy_(torch.as_tensor(bias, dtype=layer.bias.dtype))
+            return model.fit(inputs, labels)
+
+    _set_linear_classifier(layer, inputs, labels, fit)
 
 
 def recognizer_proba(estimator, windows, batch=4096):
