@@ -176,13 +176,15 @@ def mode_metrics(true, decided, sample_rate, *, labels=None, steady_after=0.3):
     steady_minutes = steady.sum() / sample_rate / 60
     with warnings.catch_warnings():
         # A wrong switch to a mode absent from the true sequence is a normal error here;
-        # balanced accuracy is the mean recall over the true modes either way.
+        # balanced accuracy is the mean recall over the true modes either way. A stream
+        # of one mode, decided right, has a 1 x 1 confusion matrix: the right shape.
         warnings.filterwarnings("ignore", "y_pred contains classes not in y_true")
+        warnings.filterwarnings("ignore", "A single label was found")
         balanced = float(balanced_accuracy_score(true.astype(str), decided.astype(str)))
+        confusion = confusion_matrix(true, decided, labels=labels)
     return {
         "balanced_accuracy": balanced,
-        "confusion": pd.DataFrame(confusion_matrix(true, decided, labels=labels),
-                                  index=labels, columns=labels),
+        "confusion": pd.DataFrame(confusion, index=labels, columns=labels),
         "switch_delays": delays,
         "mean_switch_delay": float(np.nanmean(delays)) if np.any(~np.isnan(delays))
         else float("nan"),

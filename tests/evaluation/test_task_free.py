@@ -1,5 +1,7 @@
 """Mode-recognition metrics and the stitched-stream protocol."""
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -138,3 +140,11 @@ def test_task_free_protocol_on_distinct_modes():
     assert scores.loc["switched", "r2"] > scores.loc["oracle", "r2"] - 0.05
     # Dwell turns window-by-window flicker into fewer switches, never more.
     assert scores.loc["switched", "switches"] <= scores.loc["auto", "switches"]
+
+
+def test_a_stream_of_one_mode_is_scored_without_warnings():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = mode_metrics(["walk"] * 20, ["walk"] * 20, sample_rate=10)
+    assert m["balanced_accuracy"] == 1.0 and m["confusion"].shape == (1, 1)
+    assert m["false_switches"] == 0 and m["missed_changes"] == 0
