@@ -14,7 +14,9 @@ false switches per minute, and R² of each way of predicting.
 
 Run: ``python benchmarks/task_free/run.py --seeds 5`` (``--datasets``, ``--data-dir``,
 ``--max-epochs`` for a quick check, ``--recognizer`` to compare the kinds, ``--jobs 2`` to
-run two cells at once, ``--report-only``). Cells run one torch thread each.
+run two cells at once, ``--report-only``). Cells run one torch thread each. A dataset's
+records in ``results.json`` are replaced when all its cells have finished, so a run
+stopped half-way keeps the old records of the datasets it did not finish.
 """
 
 import argparse
@@ -335,6 +337,34 @@ def decision_table(frame):
     return lines
 
 
+def merge_dataset(results, records, run):
+    """Replace the old records of ``records``' dataset and recogniser with them (all the
+    cells of that dataset) and describe the run so far: ``run`` (this run's entry, its
+    finished datasets in ``run["datasets"]``) is added or kept; an earlier run keeps the
+    datasets it still has records of, and goes when it has none."""
+    dataset, recognizer = records[0]["dataset"], run["recognizer"]
+    results["records"] = sorted(
+        [r for r in results["records"] if r["dataset"] != dataset
+         or r.get("recognizer", "features") != recognizer] + records,
+        key=lambda r: (r["dataset"], r.get("recognizer", "features"), r["stream"],
+                       r["seed"]))
+    described = {(rec["revision"], rec["dataset"], rec.get("recognizer", "features"))
+                 for rec in results["records"]}
+    runs = []
+    for old in results["runs"]:
+        if old is run:
+            continue
+        if old["datasets"] and old.get("recognizer", "features") == recognizer:
+            kept = [d for d in old["datasets"].split(",")
+                    if (old["revision"], d, recognizer) in described
+                    and not (old["revision"] == run["revision"] and d == dataset)]
+            old = {**old, "datasets": ",".join(kept)}
+        if any((old["revision"], d, old.get("recognizer", "features")) in described
+               for d in old["datasets"].split(",") if d):
+            runs.append(old)
+    results["runs"] = runs + [run]
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--datasets", default="opencap,cmu,epic5,hamner",
@@ -369,11 +399,12 @@ def main(argv=None):
                     if BENCHMARKS[d].folder is None
                     or (args.data_dir / BENCHMARKS[d].folder).is_dir()]
         start, revision = time.perf_counter(), code_revision()
-        keep = [r for r in results["records"] if r["dataset"] not in datasets
-                or r.get("recognizer", "features") != args.recognizer]
         cells = [(d, name, stream, seed) for d in datasets
                  for name, stream in benchmark_streams(d, args.data_dir).items()
                  for seed in range(args.seeds)]
+        expected = {d: sum(c[0] == d for c in cells) for d in datasets}
+        run = {"revision": revision, "recognizer": args.recognizer, "datasets": "",
+               "seeds": args.seeds, "overrides": overrides, "environment": environment()}
         new = []
         with ProcessPoolExecutor(max(1, args.jobs)) as pool:
             futures = [pool.submit(cell, d, name, stream, seed, overrides)
@@ -382,23 +413,17 @@ def main(argv=None):
                                desc="task-free cells"):
                 new.append({**future.result(), "revision": revision,
                             "recognizer": args.recognizer})
-                results["records"] = keep + sorted(
-                    new, key=lambda r: (r["dataset"], r["stream"], r["seed"]))
+                finished = [r for r in new if r["dataset"] == new[-1]["dataset"]]
+                if len(finished) < expected[new[-1]["dataset"]]:
+                    continue
+                # Only a dataset whose cells all finished replaces its old records, so
+                # a run stopped half-way leaves the unfinished ones as they were.
+                run.update(date=time.strftime("%Y-%m-%d %H:%M"),
+                           wall_seconds=time.perf_counter() - start,
+                           datasets=",".join(filter(None, [run["datasets"],
+                                                           new[-1]["dataset"]])))
+                merge_dataset(results, finished, run)
                 path.write_text(json.dumps(results, indent=1) + "\n")
-        # A run whose datasets were all run again, or whose records were all replaced
-        # (over several later runs), describes no record any more.
-        described = {(rec["revision"], rec["dataset"], rec.get("recognizer", "features"))
-                     for rec in results["records"]}
-        results["runs"] = [r for r in results["runs"]
-                           if not (set(r["datasets"].split(",")) <= set(datasets)
-                                   and r.get("recognizer", "features") == args.recognizer)
-                           and any((r["revision"], d, r.get("recognizer", "features"))
-                                   in described for d in r["datasets"].split(","))]
-        results["runs"].append({"revision": revision, "recognizer": args.recognizer, "date": time.strftime("%Y-%m-%d %H:%M"),
-                                "datasets": ",".join(datasets), "seeds": args.seeds,
-                                "overrides": overrides, "environment": environment(),
-                                "wall_seconds": time.perf_counter() - start})
-        path.write_text(json.dumps(results, indent=1) + "\n")
     (HERE / "results.md").write_text(render(results))
     print(render(results))
     return 0
