@@ -132,7 +132,8 @@ def render(results):
                                "steady_accuracy")} | d
             for r in frame.to_dict(orient="records") for d in r["decisions"]]
     table = pd.DataFrame(rows)
-    metrics = ["delay", "steady_false_per_min", "false_per_min", "switched_accuracy"]
+    metrics = ["delay", "steady_false_per_min", "false_per_min", "switched_accuracy",
+               "missed_share"]
     # Per seed the mean over the dataset's streams (Hamner: 7 subjects), then over seeds.
     per_seed = table.groupby(["dataset", "temperature", "threshold", "dwell", "seed"])[
         metrics + ["value"]].mean()
@@ -146,8 +147,10 @@ def render(results):
     def cell(dataset, temperature, threshold, dwell):
         r = means.loc[(dataset, temperature, threshold, dwell)]
         text = (f"{r['delay']:.2f} / {r['steady_false_per_min']:.1f} / "
-                f"{r['false_per_min']:.1f}")
-        return f"**{text}**" if r["delay"] <= 0.3 and r["steady_false_per_min"] <= 1 else text
+                f"{r['false_per_min']:.1f} / {100 * r['missed_share']:.0f} %")
+        met = (r["delay"] <= 0.3 and r["steady_false_per_min"] <= 1
+               and r["missed_share"] == 0)
+        return f"**{text}**" if met else text
 
     header = ("| " + " | ".join(f"{d} (T fitted: {fitted[d]:.0f}; steady-state accuracy "
                                  f"{accuracy[d]:.3f})" for d in datasets) + " |")
@@ -159,10 +162,14 @@ def render(results):
              "hands it after the last task, its logits divided by T (\"fitted\": the T of "
              f"least log-loss on {FOLDS}-fold out-of-fold logits; its mean over seeds and "
              "streams heads each column). The per-window accuracy does not depend on T. "
-             "Cells: switch delay s / false switches per minute of steady locomotion / all "
-             "false switches per minute, mean over seeds (of the mean over the dataset's "
-             "streams); bold: delay ≤ 0.3 s and ≤ 1 false switch per minute of steady "
-             "locomotion.", "",
+             "Cells: switch delay s (over the true changes that were followed) / false "
+             "switches per minute of steady locomotion / all false switches per minute / "
+             "the share of the stream's segments (one true mode, from its start to the "
+             "next change) never decided as their mode, mean over seeds (of the mean over "
+             "the dataset's streams); bold: delay ≤ 0.3 s, ≤ 1 false switch per minute of "
+             "steady locomotion and no segment missed. A switcher that seldom switches has "
+             "few false switches and a short mean delay over the few changes it follows: "
+             "read the last number first.", "",
              f"## At the default decisions (threshold {THRESHOLD}, dwell {DWELL} s)", "",
              "| T " + header, "|---|" + "---|" * len(datasets)]
     for temperature in order:

@@ -173,7 +173,9 @@ def score(estimator, module, stream, rate, decisions=()):
         m = mode_metrics(task, decided, rate, labels=labels, steady_after=STEADY)
         return {"switched_accuracy": m["balanced_accuracy"], "delay": m["mean_switch_delay"],
                 "false_per_min": m["false_switches_per_minute"],
-                "steady_false_per_min": m["steady_false_switches_per_minute"]}
+                "steady_false_per_min": m["steady_false_switches_per_minute"],
+                # Segments (a true mode, start to change) never decided as their mode.
+                "missed_share": m["missed_changes"] / len(m["switch_delays"])}
 
     return {"steady_accuracy": balanced_accuracy_score(task[steady].astype(str),
                                                        per_window[steady].astype(str)),
