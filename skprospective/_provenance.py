@@ -9,6 +9,10 @@ from pathlib import Path
 def code_revision(path=None):
     """Short git commit of the package source, with ``-dirty`` if it has local edits.
 
+    Edits of the benchmark scripts (``benchmarks/**/*.py`` of the checkout) count too:
+    a recorded result depends on the script that produced it as much as on the
+    package, while the results those scripts write do not make a tree dirty.
+
     Parameters
     ----------
     path : path-like, default=None
@@ -32,7 +36,8 @@ def code_revision(path=None):
                               text=True, check=True).stdout.strip()
 
     try:
-        dirty = git("status", "--porcelain", "--", str(package))
+        dirty = git("status", "--porcelain", "--", str(package),
+                    ":(top,glob)benchmarks/**/*.py")
         return git("rev-parse", "--short", "HEAD") + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
