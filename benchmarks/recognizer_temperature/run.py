@@ -22,12 +22,11 @@ opencap,cmu,epic5,hamner] [--data-dir ../shared/datasets]``. Writes ``results.js
 ``results.md``. One process, one torch thread.
 """
 
-import argparse
 import importlib.util
-import json
 import sys
 import time
 import warnings
+from copy import deepcopy
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +36,8 @@ from scipy.optimize import minimize_scalar
 from scipy.special import log_softmax
 from tqdm.auto import tqdm
 
-from skprospective._provenance import code_revision
 from skprospective.estimators._recognizer import fit_lda, new_recognizer
-from skprospective.evaluation import BENCHMARKS, benchmark_streams
+from skprospective.evaluation import BENCHMARKS
 
 HERE = Path(__file__).resolve().parent
 
@@ -54,7 +52,6 @@ def _recognizer_benchmark():
 
 
 TRAINING = _recognizer_benchmark()
-DEFAULT_DATA = TRAINING.DEFAULT_DATA
 #: Fixed temperatures; "fitted" (the out-of-fold one) is scored beside them.
 TEMPERATURES = (1.0, 2.0, 4.0, 8.0, 16.0)
 #: (threshold, dwell s) of ``decide_modes`` scored for every temperature.
@@ -96,33 +93,37 @@ def fitted_temperature(logits, labels):
     return float(np.exp(minimize_scalar(loss, bounds=(-3, 5), method="bounded").x))
 
 
-def tempered_recognizer(estimator, windows, labels, temperature):
-    """The estimator's summary LDA refitted on ``windows``, its logits divided by
-    ``temperature``; also the scaled inputs it was fitted on."""
+def default_recognizer(estimator, windows, labels):
+    """The estimator's summary LDA refitted on ``windows``, and the scaled inputs it was
+    fitted on."""
     module = new_recognizer(estimator, "summary", len(estimator.tasks_))
     inputs = module.fit_scaling(windows)
     fit_lda(module.out, inputs.double().numpy(), labels.numpy())
-    with torch.no_grad():
-        module.out.weight /= temperature
-        module.out.bias /= temperature
     return module.eval(), inputs
+
+
+def tempered(module, temperature):
+    """A copy of ``module`` whose logits are divided by ``temperature``."""
+    copy = deepcopy(module)
+    with torch.no_grad():
+        copy.out.weight /= temperature
+        copy.out.bias /= temperature
+    return copy
 
 
 def run_cell(stream, seed, rate):
     estimator, handed = TRAINING.fit_estimator(stream, seed, 1)
-    _, inputs = tempered_recognizer(estimator, handed.windows, handed.labels, 1.0)
+    module, inputs = default_recognizer(estimator, handed.windows, handed.labels)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # one-sample tasks in a fold
         fitted = fitted_temperature(
             out_of_fold_logits(inputs.double().numpy(), handed.labels.numpy(),
                                len(estimator.tasks_)), handed.labels.numpy())
-    rows = []
-    for name, temperature in [*((str(t), t) for t in TEMPERATURES), ("fitted", fitted)]:
-        module, _ = tempered_recognizer(estimator, handed.windows, handed.labels,
-                                        temperature)
-        rows.append({"temperature": name, "value": temperature,
-                     **TRAINING.score(estimator, module, stream, rate, DECISIONS)})
-    return rows
+    return [{"temperature": name, "value": temperature,
+             **TRAINING.score(estimator, tempered(module, temperature), stream, rate,
+                              DECISIONS)}
+            for name, temperature in [*((str(t), t) for t in TEMPERATURES),
+                                      ("fitted", fitted)]]
 
 
 def render(results):
@@ -185,42 +186,17 @@ def render(results):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--datasets", default="opencap,cmu,epic5,hamner",
-                        help="comma-separated scenarios (default: opencap,cmu,epic5,hamner)")
-    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default 5)")
-    parser.add_argument("--data-dir", type=Path, default=DEFAULT_DATA,
-                        help="folder holding the shared datasets")
-    parser.add_argument("--report-only", action="store_true",
-                        help="rewrite results.md from results.json")
-    args = parser.parse_args(argv)
-    path = HERE / "results.json"
-    if args.report_only:
-        if not path.exists():
-            parser.error(f"no {path.name} beside the script")
-        results = json.loads(path.read_text())
-    else:
-        datasets = args.datasets.split(",")
-        unknown = [d for d in datasets if d not in BENCHMARKS]
-        if unknown:
-            parser.error(f"unknown dataset(s) {unknown}; choose from {sorted(BENCHMARKS)}")
-        torch.set_num_threads(1)
-        start = time.perf_counter()
-        try:
-            streams = {d: benchmark_streams(d, args.data_dir) for d in datasets}
-        except FileNotFoundError as error:
-            parser.error(str(error))
-        cells = [(d, name, seed) for d in datasets for name in streams[d]
+    start = time.perf_counter()
+    args, results, streams = TRAINING.command_line(__doc__.splitlines()[0], argv, HERE)
+    if results is None:
+        cells = [(d, name, seed) for d, named in streams.items() for name in named
                  for seed in range(args.seeds)]
         records = []
         for dataset, name, seed in tqdm(cells, desc="temperature cells", unit="cell"):
             for row in run_cell(streams[dataset][name], seed,
                                 BENCHMARKS[dataset].sampling_rate):
                 records.append({"dataset": dataset, "stream": name, "seed": seed, **row})
-        results = {"meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d %H:%M"),
-                            "seeds": args.seeds, "seconds": time.perf_counter() - start},
-                   "records": records}
-        path.write_text(json.dumps(results, indent=1) + "\n")
+        results = TRAINING.write_results(HERE, records, args.seeds, start)
     text = render(results)
     (HERE / "results.md").write_text(text)
     print(text)

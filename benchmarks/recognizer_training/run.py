@@ -276,8 +276,12 @@ def decision_table(frame):
     return lines
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def command_line(description, argv, here):
+    """The recogniser benchmarks' command line (this script's and
+    ``benchmarks/recognizer_temperature``'s): the parsed arguments, and either the
+    results recorded in ``here`` (``--report-only``) or the streams of the requested
+    datasets (torch then runs one thread)."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--datasets", default="opencap,cmu,epic5,hamner",
                         help="comma-separated scenarios (default: opencap,cmu,epic5,hamner)")
     parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 (default 5)")
@@ -286,23 +290,36 @@ def main(argv=None):
     parser.add_argument("--report-only", action="store_true",
                         help="rewrite results.md from results.json")
     args = parser.parse_args(argv)
-    path = HERE / "results.json"
+    path = here / "results.json"
     if args.report_only:
         if not path.exists():
             parser.error(f"no {path.name} beside the script")
-        results = json.loads(path.read_text())
-    else:
-        datasets = args.datasets.split(",")
-        unknown = [d for d in datasets if d not in BENCHMARKS]
-        if unknown:
-            parser.error(f"unknown dataset(s) {unknown}; choose from {sorted(BENCHMARKS)}")
-        torch.set_num_threads(1)
-        start = time.perf_counter()
-        try:
-            streams = {d: benchmark_streams(d, args.data_dir) for d in datasets}
-        except FileNotFoundError as error:
-            parser.error(str(error))
-        cells = [(d, name, seed) for d in datasets for name in streams[d]
+        return args, json.loads(path.read_text()), None
+    datasets = args.datasets.split(",")
+    unknown = [d for d in datasets if d not in BENCHMARKS]
+    if unknown:
+        parser.error(f"unknown dataset(s) {unknown}; choose from {sorted(BENCHMARKS)}")
+    torch.set_num_threads(1)
+    try:
+        return args, None, {d: benchmark_streams(d, args.data_dir) for d in datasets}
+    except FileNotFoundError as error:
+        parser.error(str(error))
+
+
+def write_results(here, records, seeds, start):
+    """``results.json`` in ``here``: the records and the run (revision, date, seconds)."""
+    results = {"meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d %H:%M"),
+                        "seeds": seeds, "seconds": time.perf_counter() - start},
+               "records": records}
+    (here / "results.json").write_text(json.dumps(results, indent=1) + "\n")
+    return results
+
+
+def main(argv=None):
+    start = time.perf_counter()
+    args, results, streams = command_line(__doc__.splitlines()[0], argv, HERE)
+    if results is None:
+        cells = [(d, name, seed) for d, named in streams.items() for name in named
                  for seed in range(args.seeds)]
         first = cells[0]
         check_handover_is_budget_free(streams[first[0]][first[1]], first[2])
@@ -322,10 +339,7 @@ def main(argv=None):
                                 **score(estimator, module, stream,
                                         BENCHMARKS[dataset].sampling_rate,
                                         DECISIONS if solver in SHORTLIST else ())})
-        results = {"meta": {"revision": code_revision(), "date": time.strftime("%Y-%m-%d %H:%M"),
-                            "seeds": args.seeds, "seconds": time.perf_counter() - start},
-                   "records": records}
-        path.write_text(json.dumps(results, indent=1) + "\n")
+        results = write_results(HERE, records, args.seeds, start)
     text = render(results)
     (HERE / "results.md").write_text(text)
     print(text)

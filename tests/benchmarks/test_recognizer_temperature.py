@@ -48,8 +48,8 @@ def test_a_temperature_flattens_the_probabilities_but_keeps_the_mode(script):
         model.partial_fit(X_walk, y_walk, task="walk")
         model.partial_fit(X_fast, y_fast, task="fast")
     windows = torch.randn(200, 8, model.n_features_in_)
-    plain, _ = script.tempered_recognizer(model, handed.windows, handed.labels, 1.0)
-    warm, _ = script.tempered_recognizer(model, handed.windows, handed.labels, 4.0)
+    plain, _ = script.default_recognizer(model, handed.windows, handed.labels)
+    warm = script.tempered(plain, 4.0)
     with torch.no_grad():
         torch.testing.assert_close(plain(windows), model.recognizer_(windows))
         torch.testing.assert_close(warm(windows), plain(windows) / 4.0)
