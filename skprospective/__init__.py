@@ -6,6 +6,7 @@ The estimators follow scikit-learn; the method is multitask prospective rehearsa
 
 from .estimators import (
     ProspectiveRehearsalRegressor,
+    SeedEnsembleRegressor,
     TaskIncrementalRegressor,
     TrainingDivergedError,
     load_model,
@@ -17,6 +18,7 @@ __version__ = "0.1.0.dev0"
 
 __all__ = [
     "ProspectiveRehearsalRegressor",
+    "SeedEnsembleRegressor",
     "TaskIncrementalRegressor",
     "TrainingDivergedError",
     "__version__",

@@ -1,10 +1,15 @@
 """scikit-learn's estimator checks, with only documented expected failures: CausalWindows,
-both estimators, every strategy (as an object) and every backbone, at the "checks" budget."""
+both estimators, every strategy (as an object) and every backbone, and the seed ensemble,
+at the "checks" budget."""
 
 import pytest
 from sklearn.utils.estimator_checks import check_regressors_train, parametrize_with_checks
 
-from skprospective import ProspectiveRehearsalRegressor, TaskIncrementalRegressor
+from skprospective import (
+    ProspectiveRehearsalRegressor,
+    SeedEnsembleRegressor,
+    TaskIncrementalRegressor,
+)
 from skprospective.nn import BACKBONES
 from skprospective.preprocessing import CausalWindows
 from skprospective.strategies import STRATEGIES, Strategy
@@ -40,6 +45,7 @@ ESTIMATORS = [
     *(TaskIncrementalRegressor(backbone=name, backbone_params=SMALL_BACKBONES[name], **CHECKS)
       for name in BACKBONES if name != "tcn"),  # the TCN (default) is in every line above
     ProspectiveRehearsalRegressor(**ProspectiveRehearsalRegressor._get_test_params("checks")),
+    SeedEnsembleRegressor(TaskIncrementalRegressor(**CHECKS), n_members=2, random_state=0),
 ]
 
 

@@ -14,7 +14,7 @@ at once: the upper reference). Cells run through ``skprospective.evaluation.run_
 Two kinds of variants fit another model: ``SplitSeedRegressor`` and its subclasses give
 the initialisation and the training order seeds of their own and hold one at seed 0 (the
 spread's cause), and two prototypes try what a start can do about it
-(``ZeroOutputRegressor``, ``InitEnsemble``).
+(``ZeroOutputRegressor``, and the mean of three seeds, now ``SeedEnsembleRegressor``).
 
 Every record goes to ``results.json`` beside this file (merged: a rerun replaces the cells it
 recomputes) and the tables to ``results.md``.
@@ -38,7 +38,7 @@ import numpy as np
 import pandas as pd
 import torch
 from scipy.stats import wilcoxon
-from sklearn.base import BaseEstimator, RegressorMixin, clone
+from sklearn.base import clone
 from sklearn.ensemble import RandomForestRegressor
 from sklearn.linear_model import Ridge
 from sklearn.pipeline import make_pipeline
@@ -46,7 +46,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.utils import check_random_state
 from tqdm.auto import tqdm
 
-from skprospective import TaskIncrementalRegressor
+from skprospective import SeedEnsembleRegressor, TaskIncrementalRegressor
 from skprospective._provenance import code_revision, environment
 from skprospective.estimators import PerTaskRegressor
 from skprospective.evaluation import BENCHMARKS, benchmark_streams, run_grid
@@ -113,8 +113,10 @@ VARIANTS = {
     # A new task's head starts as a copy of the last one instead of at random.
     "new0+head_previous": ({"min_steps": 0, "head_init": "previous"}, {}),
     "new0+head_zero_output": ({"min_steps": 0}, {}),
-    # The mean of three models from three seeds (InitEnsemble, a prototype).
+    # The mean of three models from three seeds (SeedEnsembleRegressor; its prototype,
+    # the same members, ran the records up to 95b9a81), at min_steps=0 and at the defaults.
     "new0+ensemble3": ({"min_steps": 0}, {}),
+    "new+ensemble3": ({}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
@@ -202,31 +204,6 @@ class ZeroOutputRegressor(TaskIncrementalRegressor):
         return index
 
 
-class InitEnsemble(RegressorMixin, BaseEstimator):
-    """A prototype: the mean prediction of ``n_members`` copies of ``estimator``, each
-    learning the same tasks from its own seed (drawn from ``random_state``), to measure
-    how much averaging initialisations narrows the spread, and what it costs."""
-
-    def __init__(self, estimator=None, n_members=3, random_state=None):
-        self.estimator = estimator
-        self.n_members = n_members
-        self.random_state = random_state
-
-    def partial_fit(self, X, y, task=None, sequence=None):
-        if not hasattr(self, "members_"):
-            rng = check_random_state(self.random_state)
-            self.members_ = [clone(self.estimator).set_params(
-                random_state=int(rng.randint(np.iinfo(np.int32).max)))
-                for _ in range(self.n_members)]
-        for member in self.members_:
-            member.partial_fit(X, y, task=task, sequence=sequence)
-        return self
-
-    def predict(self, X, task=None, sequence=None):
-        return np.mean([m.predict(X, task=task, sequence=sequence) for m in self.members_],
-                       axis=0)
-
-
 #: Variants fitted by another class than TaskIncrementalRegressor.
 VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new0+init_fixed": InitFixedRegressor,
@@ -236,8 +213,8 @@ VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new+init_fixed": InitFixedRegressor,
                    "new0+head_zero_output": ZeroOutputRegressor}
 
-#: Variants whose model is an InitEnsemble of this many members.
-ENSEMBLES = {"new0+ensemble3": 3}
+#: Variants whose model is a SeedEnsembleRegressor of this many members.
+ENSEMBLES = {"new0+ensemble3": 3, "new+ensemble3": 3}
 
 
 def continual_model(name, variant):
@@ -248,7 +225,7 @@ def continual_model(name, variant):
     # regression is the same with or without it; it only costs training time).
     model = estimator(strategy=strategy, **{"recognizer": None, **params, **OVERRIDES})
     if variant in ENSEMBLES:
-        return InitEnsemble(model, n_members=ENSEMBLES[variant])
+        return SeedEnsembleRegressor(model, n_members=ENSEMBLES[variant])
     return model
 
 

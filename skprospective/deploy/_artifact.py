@@ -130,6 +130,23 @@ class _AllTasks(nn.Module):
         return angles, torch.softmax(logits, dim=1)
 
 
+class _MemberMean(nn.Module):
+    """The mean of several :class:`_AllTasks` graphs' angles (a seed ensemble's members),
+    with the first one's task probabilities when it has a recogniser."""
+
+    def __init__(self, graphs):
+        super().__init__()
+        self.graphs = nn.ModuleList(graphs)
+        self.with_proba = graphs[0].recognizer is not None
+
+    def forward(self, windows):
+        outputs = [graph(windows) for graph in self.graphs]
+        if not self.with_proba:
+            return torch.stack(outputs).mean(dim=0)
+        angles = torch.stack([outputs[0][0], *outputs[1:]]).mean(dim=0)
+        return angles, outputs[0][1]
+
+
 def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto",
                  sampling_rate=None, output_names=None, units=None):
     """Write a fitted estimator's device artifact: the inference graph and its metadata.
@@ -152,8 +169,11 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
 
     Parameters
     ----------
-    estimator : TaskIncrementalRegressor or ProspectiveRehearsalRegressor
-        Fitted (any backbone, also progressive columns).
+    estimator : TaskIncrementalRegressor, ProspectiveRehearsalRegressor or \
+            SeedEnsembleRegressor
+        Fitted (any backbone, also progressive columns). A seed ensemble's graph holds
+        every member and returns their mean angles (so a step costs about
+        ``n_members`` times one model's), with the first member's recogniser.
     path : str or path-like
         Where to write the file (written to a temporary file first, then renamed).
     tasks : label or list of labels, default=None
@@ -189,7 +209,8 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
         (its kind, ``"features"``, ``"summary"`` or ``"windows"``, or None),
         ``recognizer_settings`` (a summary recogniser's resolved ``recognizer_window``
         and ``recognizer_span``, None for the whole window; None for other kinds),
-        ``task_proba`` (the second output's description, or None) and
+        ``task_proba`` (the second output's description, or None), ``members`` (the
+        number of models averaged: 1, or a seed ensemble's ``n_members``) and
         ``content_sha256`` (SHA-256 of the graph's tensors and the other metadata:
         equal for the ONNX and the ``.pt2`` artifact of the same model and tasks).
 
@@ -211,18 +232,27 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
     """
     if format not in FORMATS:
         raise ValueError(f"format must be one of {FORMATS}, got {format!r}.")
-    for name in ("module_", "tasks_", *_SCALING):
-        if not hasattr(estimator, name):
-            raise TypeError(f"export_model needs a fitted skprospective estimator; "
-                            f"{type(estimator).__name__} has no {name}.")
-    labels = _chosen_tasks(estimator, tasks)
-    indices = [list(estimator.tasks_).index(label) for label in labels]
-    chosen = _chosen_recognizer(estimator, recognizer, len(labels))
-    module = _AllTasks(estimator.module_, indices,
-                       [getattr(estimator, name) for name in _SCALING], chosen).eval()
-    meta = _metadata(estimator, labels, sampling_rate, output_names, units, chosen)
+    # A SeedEnsembleRegressor: its members' graphs, averaged; the first one's recogniser.
+    members = getattr(estimator, "members_", None)
+    models = [estimator] if members is None else list(members)
+    for model in models:
+        for name in ("module_", "tasks_", *_SCALING):
+            if not hasattr(model, name):
+                raise TypeError(f"export_model needs a fitted skprospective estimator; "
+                                f"{type(model).__name__} has no {name}.")
+    first = models[0]
+    labels = _chosen_tasks(first, tasks)
+    indices = [list(first.tasks_).index(label) for label in labels]
+    chosen = _chosen_recognizer(first, recognizer, len(labels))
+    graphs = [_AllTasks(model.module_, indices, [getattr(model, name) for name in _SCALING],
+                        chosen if model is first else None).eval() for model in models]
+    module = graphs[0] if members is None else _MemberMean(graphs).eval()
+    meta = _metadata(first, labels, sampling_rate, output_names, units, chosen)
+    meta["members"] = len(models)
+    if members is not None:
+        meta["estimator"] = f"{type(estimator).__name__}({meta['estimator']})"
     meta["content_sha256"] = _content_hash(module, meta)
-    window, n_features = int(estimator.window), int(estimator.n_features_in_)
+    window, n_features = int(first.window), int(first.n_features_in_)
     example = torch.zeros(2, window, n_features)  # fresh (not a view): saved as-is by pt2
     path = Path(path)
     writer = _write_onnx if format == "onnx" else _write_pt2

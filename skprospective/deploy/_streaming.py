@@ -131,6 +131,10 @@ class StreamingPredictor:
     """
 
     def __init__(self, estimator, task=None, *, trace=False, switcher=None):
+        if hasattr(estimator, "members_"):
+            raise TypeError(f"{type(estimator).__name__} streams from its artifact: write "
+                            "it with export_model and use StreamingPredictor.from_artifact "
+                            "(the graph averages the members).")
         if trace:
             warnings.warn(_TORCHSCRIPT_DEPRECATION.format(what="trace=True"),
                           DeprecationWarning, stacklevel=2)

@@ -1,6 +1,8 @@
-"""The scikit-learn estimators, the per-task classic baseline, and saving/loading them."""
+"""The scikit-learn estimators, their seed ensemble, the per-task classic baseline, and
+saving/loading them."""
 
 from ._engine import TrainingDivergedError
+from ._ensemble import SeedEnsembleRegressor
 from ._per_task import PerTaskRegressor
 from ._persistence import load_model, save_model
 from ._prospective import ProspectiveRehearsalRegressor
@@ -9,6 +11,7 @@ from ._task_incremental import TaskIncrementalRegressor
 __all__ = [
     "PerTaskRegressor",
     "ProspectiveRehearsalRegressor",
+    "SeedEnsembleRegressor",
     "TaskIncrementalRegressor",
     "TrainingDivergedError",
     "load_model",

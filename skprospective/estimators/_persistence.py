@@ -13,7 +13,8 @@ overlap, so each task's distinct sample rows are stored once and the windows as 
 indices into them (the reservoir's own ``state_dict`` does the same for its kept
 steps). Files of version 1 (every window stored whole) still load. The mode recogniser
 is stored as its kind and ``state_dict`` (and a summary recogniser's sub-window
-length and span); a file written without it loads without one.
+length and span); a file written without it loads without one. A
+``SeedEnsembleRegressor`` is stored as its parameters and every member's archive.
 """
 
 import pickle
@@ -25,6 +26,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from ..strategies import STRATEGIES, Strategy
 from ._base import SCALING
+from ._ensemble import SeedEnsembleRegressor
 from ._prospective import ProspectiveRehearsalRegressor
 from ._recognizer import new_recognizer
 from ._task_incremental import TaskIncrementalRegressor
@@ -179,8 +181,9 @@ def save_model(estimator, path):
 
     Parameters
     ----------
-    estimator : TaskIncrementalRegressor or ProspectiveRehearsalRegressor
-        Fitted.
+    estimator : TaskIncrementalRegressor, ProspectiveRehearsalRegressor or \
+            SeedEnsembleRegressor
+        Fitted (a seed ensemble is saved with every member).
     path : str or path-like
         Where to write the file.
 
@@ -195,19 +198,50 @@ def save_model(estimator, path):
     >>> bool(np.allclose(load_model(path).predict(X), est.predict(X)))
     True
     """
+    torch.save({"format": FORMAT, "version": VERSION, **_archive(estimator)}, path)
+
+
+def _archive(estimator):
+    """The class name, plain parameters and fitted state of ``estimator`` (a seed
+    ensemble: its parameters and every member's archive)."""
+    name = type(estimator).__name__
+    if type(estimator) is SeedEnsembleRegressor:
+        check_is_fitted(estimator)
+        base = estimator.estimator
+        params = {"n_members": int(estimator.n_members),
+                  "random_state": estimator.random_state,
+                  "estimator": None if base is None else {
+                      "class": _checked_name(base), "params": _plain_params(base)}}
+        if not (params["random_state"] is None or isinstance(params["random_state"], int)):
+            warnings.warn("A RandomState instance is not saved; random_state is reset to "
+                          "None.", UserWarning, stacklevel=3)
+            params["random_state"] = None
+        return {"class": name, "params": params,
+                "state": {"members": [_archive(m) for m in estimator.members_]}}
+    return {"class": _checked_name(estimator), "params": _plain_params(estimator),
+            "state": fitted_state(estimator)}
+
+
+def _checked_name(estimator):
     name = type(estimator).__name__
     if ESTIMATORS.get(name) is not type(estimator):
-        raise TypeError(f"save_model supports {sorted(ESTIMATORS)}, not {name}.")
-    torch.save(
-        {
-            "format": FORMAT,
-            "version": VERSION,
-            "class": name,
-            "params": _plain_params(estimator),
-            "state": fitted_state(estimator),
-        },
-        path,
-    )
+        raise TypeError(f"save_model supports {sorted(ESTIMATORS)} and "
+                        f"SeedEnsembleRegressor of them, not {name}.")
+    return name
+
+
+def _restored(archive):
+    """The fitted estimator of an :func:`_archive`."""
+    if archive["class"] == SeedEnsembleRegressor.__name__:
+        params = dict(archive["params"])
+        base = params.pop("estimator")
+        if base is not None:
+            base = ESTIMATORS[base["class"]](**_restored_params(base["params"]))
+        ensemble = SeedEnsembleRegressor(estimator=base, **params)
+        ensemble._commit([_restored(member) for member in archive["state"]["members"]])
+        return ensemble
+    estimator = ESTIMATORS[archive["class"]](**_restored_params(archive["params"]))
+    return restore_fitted_state(estimator, archive["state"])
 
 
 def load_model(path):
@@ -220,7 +254,8 @@ def load_model(path):
 
     Returns
     -------
-    estimator : TaskIncrementalRegressor or ProspectiveRehearsalRegressor
+    estimator : TaskIncrementalRegressor, ProspectiveRehearsalRegressor or \
+            SeedEnsembleRegressor
         Fitted; predictions equal those of the saved estimator. ``partial_fit``
         can continue learning new tasks.
 
@@ -235,8 +270,7 @@ def load_model(path):
         raise ValueError(
             f"{path} was written by a newer skprospective (format {archive['version']})."
         )
-    estimator = ESTIMATORS[archive["class"]](**_restored_params(archive["params"]))
-    return restore_fitted_state(estimator, archive["state"])
+    return _restored(archive)
 
 
 def _read(path):

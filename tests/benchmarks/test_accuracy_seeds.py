@@ -6,7 +6,7 @@ import pytest
 import torch
 from sklearn.base import clone
 
-from skprospective import TaskIncrementalRegressor
+from skprospective import SeedEnsembleRegressor, TaskIncrementalRegressor
 from tests.benchmarks.helpers import load_script
 from tests.helpers import learn
 
@@ -83,18 +83,9 @@ def test_the_zero_output_prototype_starts_every_head_at_the_mean(script, gait):
         assert float(head.net[0].weight.abs().max()) > 0.01  # the hidden layer is random
 
 
-def test_the_ensemble_prototype_averages_members_from_distinct_seeds(script, gait):
-    base = TaskIncrementalRegressor(strategy="replay", window=8, max_epochs=2, min_steps=0,
-                                    batch_size=64, recognizer=None)
-    ensemble = learn(script.InitEnsemble(base, n_members=3, random_state=0), gait)
-    seeds = [m.random_state for m in ensemble.members_]
-    assert len(set(seeds)) == 3
-    X = gait[0][:60]
-    label = ensemble.members_[0].tasks_[0]
-    each = [m.predict(X, task=label) for m in ensemble.members_]
-    assert not np.allclose(each[0], each[1])
-    np.testing.assert_allclose(ensemble.predict(X, task=label), np.mean(each, axis=0))
-    again = learn(clone(ensemble), gait)  # the same random_state, the same members
-    assert [m.random_state for m in again.members_] == seeds
-    np.testing.assert_array_equal(again.predict(X, task=label), ensemble.predict(X, task=label))
-    assert isinstance(script.continual_model("replay", "new0+ensemble3"), script.InitEnsemble)
+def test_the_ensemble_variants_are_seed_ensembles_of_three(script):
+    """Their averaging is tested with the estimator (tests/estimators/test_ensemble.py)."""
+    for variant, min_steps in (("new0+ensemble3", 0), ("new+ensemble3", "auto")):
+        model = script.continual_model("replay", variant)
+        assert isinstance(model, SeedEnsembleRegressor) and model.n_members == 3
+        assert model.estimator.min_steps == min_steps and model.estimator.recognizer is None
