@@ -202,6 +202,10 @@ def load_predictor(path, task=None, *, trace=False, threads=1, switcher=None):
     kind = _kind(path)
     if kind == "model":
         estimator = load_estimator(path)
+        if hasattr(estimator, "members_"):
+            raise CommandError(f"--model {path} holds a {type(estimator).__name__}, which "
+                               "streams from its artifact: write it with 'skprospective "
+                               "export' and stream that file.")
         label = "auto" if task == "auto" else resolve_task(estimator, task)
         if trace:
             _warn("--trace is deprecated (TorchScript): export an artifact with "

@@ -158,6 +158,26 @@ def test_export_writes_an_artifact_the_stream_command_reads(files, capsys, tmp_p
                    "['stairs']")
 
 
+def test_a_seed_ensemble_exports_and_streams_from_its_artifact(series, capsys, tmp_path,
+                                                               channel):
+    from skprospective import SeedEnsembleRegressor
+
+    X, y = series
+    ensemble = SeedEnsembleRegressor(incremental(), n_members=2, random_state=0)
+    ensemble.partial_fit(X[:200], y[:200], task="walk")
+    ensemble.partial_fit(X[200:], y[200:], task="stairs")
+    save_model(ensemble, tmp_path / "ensemble.skp")
+    np.save(tmp_path / "walk.npy", X[:200])
+    argv = ["--data", str(tmp_path / "walk.npy"), "--rate", "500", "--channel", channel,
+            "--task", "walk", *LIMITS]
+    code = main(["stream", "--model", str(tmp_path / "ensemble.skp"), *argv])
+    one_error_line(capsys, code, 1, "SeedEnsembleRegressor", "skprospective export")
+    out = tmp_path / "ensemble.pt2"
+    assert main(["export", "--model", str(tmp_path / "ensemble.skp"), "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    assert main(["stream", "--model", str(out), *argv]) == 0
+
+
 def test_demo_errors_are_one_line(capsys):
     code = main(["demo", "--window", "0"])
     one_error_line(capsys, code, 1, "window")
