@@ -21,8 +21,9 @@ class SeedEnsembleRegressor(RegressorMixin, BaseEstimator):
     task's head and the backbone it meets): the same data and parameters give a last-task
     R² that moves by several hundredths from one ``random_state`` to the next. Averaging
     a few members that learn the same tasks, each from its own seed, narrows that spread
-    at the price of ``n_members`` times the training and inference
-    (``benchmarks/accuracy/results.md``, variant ``new0+ensemble3``, measures both).
+    at the price of ``n_members`` times the training and about as much more per device
+    step (``benchmarks/accuracy/results.md``, variant ``new0+ensemble3``, measures the
+    first, ``benchmarks/ensemble_cost/results.md`` the second).
 
     Every member is a clone of ``estimator`` with its own ``random_state`` (drawn from
     this estimator's ``random_state``); they learn the same calls of :meth:`fit` and
