@@ -172,8 +172,8 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
     estimator : TaskIncrementalRegressor, ProspectiveRehearsalRegressor or \
             SeedEnsembleRegressor
         Fitted (any backbone, also progressive columns). A seed ensemble's graph holds
-        every member and returns their mean angles (so a step costs about
-        ``n_members`` times one model's), with the first member's recogniser.
+        every member and returns their mean angles, with the first member's recogniser
+        (``benchmarks/ensemble_cost/`` measures what each member adds to a step).
     path : str or path-like
         Where to write the file (written to a temporary file first, then renamed).
     tasks : label or list of labels, default=None

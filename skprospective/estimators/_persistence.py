@@ -204,19 +204,13 @@ def save_model(estimator, path):
 def _archive(estimator):
     """The class name, plain parameters and fitted state of ``estimator`` (a seed
     ensemble: its parameters and every member's archive)."""
-    name = type(estimator).__name__
     if type(estimator) is SeedEnsembleRegressor:
         check_is_fitted(estimator)
-        base = estimator.estimator
-        params = {"n_members": int(estimator.n_members),
-                  "random_state": estimator.random_state,
-                  "estimator": None if base is None else {
-                      "class": _checked_name(base), "params": _plain_params(base)}}
-        if not (params["random_state"] is None or isinstance(params["random_state"], int)):
-            warnings.warn("A RandomState instance is not saved; random_state is reset to "
-                          "None.", UserWarning, stacklevel=3)
-            params["random_state"] = None
-        return {"class": name, "params": params,
+        params = _plain_params(estimator)  # n_members, random_state, n_jobs, estimator
+        base = params["estimator"]
+        params["estimator"] = None if base is None else {
+            "class": _checked_name(base), "params": _plain_params(base)}
+        return {"class": type(estimator).__name__, "params": params,
                 "state": {"members": [_archive(m) for m in estimator.members_]}}
     return {"class": _checked_name(estimator), "params": _plain_params(estimator),
             "state": fitted_state(estimator)}

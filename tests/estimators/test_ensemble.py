@@ -270,3 +270,13 @@ def test_any_input_is_predicted_between_the_members(fitted, data):
     np.testing.assert_allclose(pred, members.mean(axis=0))
     assert np.all(members.min(axis=0) - 1e-9 <= pred)
     assert np.all(pred <= members.max(axis=0) + 1e-9)
+
+
+def test_save_and_load_keep_the_ensembles_own_parameters(fitted, tmp_path):
+    import copy
+
+    path = tmp_path / "parallel.pt"
+    save_model(copy.deepcopy(fitted).set_params(n_jobs=2), path)
+    loaded = load_model(path)
+    assert loaded.get_params(deep=False)["n_jobs"] == 2
+    assert loaded.estimator.get_params() == fitted.estimator.get_params()
