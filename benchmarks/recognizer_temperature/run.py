@@ -96,7 +96,8 @@ def fitted_temperature(logits, labels):
 def default_recognizer(estimator, windows, labels):
     """The estimator's summary LDA refitted on ``windows``, and the scaled inputs it was
     fitted on."""
-    module = new_recognizer(estimator, "summary", len(estimator.tasks_))
+    module = new_recognizer(estimator, "summary", len(estimator.tasks_),
+                            clip=estimator.recognizer_clip)
     inputs = module.fit_scaling(windows)
     fit_lda(module.out, inputs.double().numpy(), labels.numpy())
     return module.eval(), inputs

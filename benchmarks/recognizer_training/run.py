@@ -135,13 +135,15 @@ def fit_estimator(stream, seed, max_epochs):
 
 def solve(estimator, windows, labels, candidate, seed):
     """A summary recogniser fitted on ``windows`` as ``candidate`` says (a key of
-    :data:`SOLVERS`; class weights as the estimator's)."""
+    :data:`SOLVERS`; class weights and ``recognizer_clip`` as the estimator's: results
+    recorded before that parameter existed ran without a limit)."""
     solver, length, C, span = SOLVERS[candidate]
     n_tasks = len(estimator.tasks_)
     weight = class_weights(labels, n_tasks)
     torch.manual_seed(seed)
     module = new_recognizer(estimator, "summary", n_tasks, length=length,
-                            span=span if span < estimator.window else None)
+                            span=span if span < estimator.window else None,
+                            clip=estimator.recognizer_clip)
     inputs = module.fit_scaling(windows)
     if solver == "lda":
         fit_lda(module.out, inputs.double().numpy(), labels.numpy())

@@ -52,12 +52,13 @@ THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
 #: the recogniser only every period (``ModeSwitcher(period=)``) at the default decisions.
 DECISION_GRID = ([(t, d, None) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
                  + [(THRESHOLD, DWELL, p) for p in (0.02, 0.05, 0.1)])
-#: (``recognizer_classifier``, ``recognizer_window``, ``recognizer_span``) settings
-#: refitted on the same model's last recogniser training set (paired: same regression,
-#: same windows and labels, same seed); None: the whole window. The first is the default.
-SUB_WINDOWS = (("lda", None, None), ("lda", 8, None), ("lda", 12, None),
-               ("lda", 16, None), ("lda", 8, 16), ("logistic", None, None),
-               ("logistic", 8, 16))
+#: (``recognizer_classifier``, ``recognizer_window``, ``recognizer_span``,
+#: ``recognizer_clip``) settings refitted on the same model's last recogniser training set
+#: (paired: same regression, same windows and labels, same seed); None: the whole window,
+#: no limit. The first is the default; the second the default before ``recognizer_clip``.
+SUB_WINDOWS = (("lda", None, None, 6.0), ("lda", None, None, None), ("lda", 8, None, 6.0),
+               ("lda", 12, None, 6.0), ("lda", 16, None, 6.0), ("lda", 8, 16, 6.0),
+               ("logistic", None, None, 6.0), ("logistic", 8, 16, 6.0))
 
 
 class RecordingRegressor(TaskIncrementalRegressor):
@@ -80,16 +81,18 @@ def sub_window_rows(model, X, y, task, rate, steady):
     windows = torch.cat([w for w, _ in parts])
     labels = torch.cat([torch.full((len(w),), i, dtype=torch.long) for w, i in parts])
     original = (model.recognizer_classifier, model.recognizer_window, model.recognizer_span,
-                model.recognizer_)
+                model.recognizer_clip, model.recognizer_)
     rows = []
     try:
-        for classifier, length, span in SUB_WINDOWS:
+        for classifier, length, span, clip in SUB_WINDOWS:
             model.recognizer_classifier = classifier
             model.recognizer_window, model.recognizer_span = length, span
+            model.recognizer_clip = clip
             model.recognizer_ = fit_recognizer(model, windows, labels, seed + 104729)
             per_window, switched, steady_accuracy = recognition(
                 model, model.predict_task_proba(X), task, rate, steady)
             rows.append({"classifier": classifier, "length": length, "span": span,
+                         "clip": clip,
                          "steady_accuracy": steady_accuracy,
                          **decision_scores(model, task, switched, rate, "switched_"),
                          "r2_auto": r2(y, model.predict(X, task=per_window)),
@@ -97,7 +100,7 @@ def sub_window_rows(model, X, y, task, rate, steady):
                          "r2_soft": r2(y, model.predict(X, task="soft"))})
     finally:
         (model.recognizer_classifier, model.recognizer_window, model.recognizer_span,
-         model.recognizer_) = original
+         model.recognizer_clip, model.recognizer_) = original
     return rows
 
 
@@ -167,6 +170,7 @@ def cell(dataset, stream_name, stream, seed, overrides):
     row["recognizer_classifier"] = model.recognizer_classifier
     row["recognizer_length"] = getattr(model.recognizer_, "length", None)
     row["recognizer_span"] = getattr(model.recognizer_, "span", None)
+    row["recognizer_clip"] = getattr(model.recognizer_, "clip", None)
     row["sub_windows"] = (sub_window_rows(model, X, y, task, rate, steady)
                           if model.recognizer == "summary" else [])
     predictions = {"oracle": model.predict(X, task=task), "auto": model.predict(X, task=per_window),
@@ -234,6 +238,10 @@ def render(results):
                          else "")
                 label += (f" (sub-windows of {int(lengths.iloc[0])}{reads})" if len(lengths)
                           else f" (one summary{reads or ' of the whole window'})")
+                # Records from before recognizer_clip: statistics unlimited.
+                clips = part.get("recognizer_clip", pd.Series(dtype=float)).dropna()
+                if len(clips):
+                    label += f", statistics within ±{clips.iloc[0]:g} sd"
             lines.append(f"| {dataset} | {label} | {len(per_seed)} | " + " | ".join(cells)
                          + " |")
     lines += decision_table(frame)
@@ -247,8 +255,8 @@ def sub_window_table(frame):
     from scipy.stats import wilcoxon
 
     rows = nested_rows(frame, "sub_windows", {
-        **dict.fromkeys(["dataset", "stream", "seed", "revision"]),
-        "recognizer_classifier": "logistic"})  # records from before the parameter
+        **dict.fromkeys(["dataset", "stream", "seed", "revision", "recognizer_clip"]),
+        "recognizer_classifier": "logistic"})  # records from before the parameters
     if not rows:
         return []
     table = pd.DataFrame(rows)
@@ -260,6 +268,10 @@ def sub_window_table(frame):
     if "span" not in table:  # records from before recognizer_span
         table["span"] = np.nan
     table["span"] = table["span"].fillna(0).astype(int)  # 0: the whole window
+    for column in ("clip", "recognizer_clip"):  # records from before recognizer_clip
+        if column not in table:
+            table[column] = np.nan
+        table[column] = table[column].astype(float).fillna(0.0)  # 0: no limit
     metrics = ["steady_accuracy", "switched_accuracy", "switched_delay",
                "switched_false_per_min", "switched_steady_false_per_min", "r2_auto",
                "r2_switched", "r2_soft"]
@@ -271,36 +283,40 @@ def sub_window_table(frame):
              "`recognizer_window` L (– : one "
              "summary of the whole window, the default; `\"auto\"` is 16 of the 32 "
              "samples) and `recognizer_span` (\"over the newest S\": the sub-windows "
-             "inside the newest S samples only); decisions as above. "
+             "inside the newest S samples only), statistics within ±c sd "
+             "(`recognizer_clip`, – : no limit); decisions as above. "
              "Mean ± sd over cells (seeds; on Hamner seeds × subjects); Δ: steady-state "
-             "accuracy minus the model's own recogniser's (its classifier, whole window) "
-             "in the same cell, with the Wilcoxon signed-rank p over cells.",
-             "", "| dataset | classifier | L | cells | steady-state accuracy | Δ steady (p) | accuracy "
+             "accuracy minus the model's own recogniser's (its classifier, whole window, "
+             "limit) in the same cell, with the Wilcoxon signed-rank p over cells.",
+             "", "| dataset | classifier | L | limit | cells | steady-state accuracy | Δ steady (p) | accuracy "
              "(switched) | switch delay s | false switches / min | of them in steady "
              "locomotion, per min of it | R² auto | R² switched | R² soft | code |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
         if part.empty:
             continue
         key = ["stream", "seed"]
         own = part["classifier"] == part["recognizer_classifier"]
-        base = part[own & (part["length"] == 0) & (part["span"] == 0)].set_index(key)[
+        base = part[own & (part["length"] == 0) & (part["span"] == 0)
+                    & (part["clip"] == part["recognizer_clip"])].set_index(key)[
             "steady_accuracy"]
-        for (classifier, length, span), group in part.groupby(
-                ["classifier", "length", "span"], sort=True):
+        for (classifier, length, span, clip), group in part.groupby(
+                ["classifier", "length", "span", "clip"], sort=True):
             cells = ["–" if group[m].isna().all() else  # older records lack a metric
                      f"{group[m].mean():.3f} ± {group[m].std(ddof=1):.3f}"
                      if len(group) > 1 else f"{group[m].mean():.3f}" for m in metrics]
             delta = "–"
-            if length or span or classifier != group["recognizer_classifier"].iloc[0]:
+            if (length or span or classifier != group["recognizer_classifier"].iloc[0]
+                    or clip != group["recognizer_clip"].iloc[0]):
                 diff = (group.set_index(key)["steady_accuracy"] - base).dropna()
                 p = wilcoxon(diff).pvalue if len(diff) >= 5 and diff.abs().sum() else np.nan
                 delta = f"{diff.mean():+.3f} (p {p:.3g})"
             revisions = ",".join(sorted(set(group["revision"])))
             label = (f"{length or 'one summary'} over the newest {span}" if span
                      else f"{length or '–'}")
-            lines.append(f"| {dataset} | {CLASSIFIERS[classifier]} | {label} | "
+            limit = f"±{clip:g}" if clip else "–"
+            lines.append(f"| {dataset} | {CLASSIFIERS[classifier]} | {label} | {limit} | "
                          f"{len(group)} | {cells[0]} | "
                          f"{delta} | " + " | ".join(cells[1:]) + f" | {revisions} |")
     return lines

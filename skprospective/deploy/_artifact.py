@@ -208,7 +208,8 @@ def export_model(estimator, path, *, tasks=None, format="onnx", recognizer="auto
         ``output_names``, ``units``, ``y_1d``, ``input``, ``output``, ``recognizer``
         (its kind, ``"features"``, ``"summary"`` or ``"windows"``, or None),
         ``recognizer_settings`` (a summary recogniser's resolved ``recognizer_window``
-        and ``recognizer_span``, None for the whole window; None for other kinds),
+        and ``recognizer_span``, None for the whole window, and its
+        ``recognizer_clip``, None for no limit; None for other kinds),
         ``task_proba`` (the second output's description, or None), ``members`` (the
         number of models averaged: 1, or a seed ensemble's ``n_members``) and
         ``content_sha256`` (SHA-256 of the graph's tensors and the other metadata:
@@ -358,9 +359,10 @@ def _metadata(estimator, labels, sampling_rate, output_names, units, recognizer=
                               "tasks"},
         "recognizer": None if recognizer is None else str(recognizer.kind),
         # What a summary recogniser reads (its estimator's resolved recognizer_window
-        # and recognizer_span, None: the whole window).
+        # and recognizer_span, None: the whole window) and its statistics' limit.
         "recognizer_settings": None if not isinstance(recognizer, SummaryClassifier) else {
-            "recognizer_window": recognizer.length, "recognizer_span": recognizer.span},
+            "recognizer_window": recognizer.length, "recognizer_span": recognizer.span,
+            "recognizer_clip": recognizer.clip},
         "task_proba": None if recognizer is None else {
             "name": PROBA_NAME, "dtype": "float32", "shape": ["batch", len(labels)],
             "meaning": "mode recogniser's probability of each task (axis 1 follows tasks; "

@@ -202,6 +202,16 @@ BASE_PARAMETERS = """\
         ``benchmarks/task_free/results.md`` on the task-free streams (LDA recognises the
         modes better in steady state and switches sooner on each; its probabilities are
         sharper, so a short misrecognition passes the decision threshold more often).
+    recognizer_clip : float or None, default=6.0
+        Limit, in training sds from the training mean, of each standardised statistic
+        the ``"summary"`` recogniser's linear classifier reads (the other kinds ignore
+        it); None: no limit (the behaviour before the parameter). A linear classifier
+        extrapolates: a glitch in one channel (a spike tens of sds out of anything in
+        training) outvotes every other channel and switches the mode. The classifier is
+        fitted on the statistics as they are; the limit applies when it runs (in an
+        exported artifact too: two element-wise operations).
+        ``benchmarks/recognizer_training/results.md`` compares limits on the same
+        windows of every shared dataset.
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's
@@ -311,6 +321,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
                               StrOptions({"auto"}), None],
         "recognizer_span": [Interval(Integral, 1, None, closed="left"), None],
         "recognizer_classifier": [StrOptions({"lda", "logistic"})],
+        "recognizer_clip": [Interval(Real, 0, None, closed="neither"), None],
         "callbacks": [list, None],
         "random_state": ["random_state"],
         "n_threads": [Interval(Integral, 1, None, closed="left"), StrOptions({"auto"}), None],
@@ -347,6 +358,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         recognizer_window=None,
         recognizer_span=None,
         recognizer_classifier="lda",
+        recognizer_clip=6.0,
         n_threads="auto",
         verbose=0,
     ):
@@ -376,6 +388,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         self.recognizer_window = recognizer_window
         self.recognizer_span = recognizer_span
         self.recognizer_classifier = recognizer_classifier
+        self.recognizer_clip = recognizer_clip
         self.n_threads = n_threads
         self.verbose = verbose
 

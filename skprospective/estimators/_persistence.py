@@ -72,14 +72,15 @@ def _plain_params(estimator):
 
 
 def _restored_params(params):
-    # Files from before recognizer_window, recognizer_span and recognizer_classifier
-    # hold whole-window summary recognisers fitted as logistic regressions.
+    # Files from before recognizer_window, recognizer_span, recognizer_classifier and
+    # recognizer_clip hold whole-window summary recognisers fitted as logistic
+    # regressions, their statistics unlimited.
     params = {"recognizer_window": None, "recognizer_span": None,
-              "recognizer_classifier": "logistic", **params}
+              "recognizer_classifier": "logistic", "recognizer_clip": None, **params}
     strategy = params.get("strategy")
     if isinstance(strategy, dict):
-        params = {**params, "strategy": _STRATEGY_CLASSES[strategy["class"]](
-            **strategy["params"])}
+        params = {**params, "strategy": _known_class(
+            strategy["class"], _STRATEGY_CLASSES, "strategy")(**strategy["params"])}
     return params
 
 
@@ -110,6 +111,8 @@ def fitted_state(estimator):
         for name in ("length", "span"):
             if getattr(recognizer, name, None) is not None:
                 state["recognizer"][name] = int(getattr(recognizer, name))
+        if getattr(recognizer, "clip", None) is not None:
+            state["recognizer"]["clip"] = float(recognizer.clip)
     if hasattr(estimator, "feature_names_in_"):
         state["feature_names_in"] = [str(f) for f in estimator.feature_names_in_]
     return state
@@ -120,9 +123,11 @@ def _restored_recognizer(estimator, saved):
     if saved is None:
         return None
     # A file without "length" or "span" was written by a recogniser that reads the whole
-    # window (or by a network).
+    # window (or by a network); one without "clip", by one that does not limit its
+    # statistics.
     module = new_recognizer(estimator, saved["kind"], len(estimator.tasks_),
-                            length=saved.get("length"), span=saved.get("span"))
+                            length=saved.get("length"), span=saved.get("span"),
+                            clip=saved.get("clip"))
     module.load_state_dict(saved["module"])
     return module.eval()
 
@@ -224,17 +229,28 @@ def _checked_name(estimator):
     return name
 
 
+def _known_class(name, classes, what):
+    """``classes[name]``; a name this version does not know (a file from a newer or a
+    foreign version) is a ValueError that names what it knows."""
+    if name not in classes:
+        raise ValueError(f"the file holds a {what} {name!r} that this version of "
+                         f"skprospective does not know (it knows {sorted(classes)}).")
+    return classes[name]
+
+
 def _restored(archive):
     """The fitted estimator of an :func:`_archive`."""
     if archive["class"] == SeedEnsembleRegressor.__name__:
         params = dict(archive["params"])
         base = params.pop("estimator")
         if base is not None:
-            base = ESTIMATORS[base["class"]](**_restored_params(base["params"]))
+            base = _known_class(base["class"], ESTIMATORS, "estimator")(
+                **_restored_params(base["params"]))
         ensemble = SeedEnsembleRegressor(estimator=base, **params)
         ensemble._commit([_restored(member) for member in archive["state"]["members"]])
         return ensemble
-    estimator = ESTIMATORS[archive["class"]](**_restored_params(archive["params"]))
+    estimator = _known_class(archive["class"], ESTIMATORS, "estimator")(
+        **_restored_params(archive["params"]))
     return restore_fitted_state(estimator, archive["state"])
 
 
@@ -264,7 +280,12 @@ def load_model(path):
         raise ValueError(
             f"{path} was written by a newer skprospective (format {archive['version']})."
         )
-    return _restored(archive)
+    try:
+        return _restored(archive)
+    except ValueError as error:
+        if "does not know" not in str(error):
+            raise
+        raise ValueError(f"{path} cannot be loaded: {error}") from None
 
 
 def _read(path):

@@ -47,14 +47,15 @@ def summary_length(estimator):
     return None if length is None or length >= reads else int(length)
 
 
-def new_recognizer(estimator, kind, n_tasks, length=None, span=None):
+def new_recognizer(estimator, kind, n_tasks, length=None, span=None, clip=None):
     """An untrained recogniser of ``kind`` for a fitted estimator's shapes (``module.kind``
     set): what :func:`fit_recognizer` trains and what a loaded model's weights go into.
     ``length``, ``span``: a summary recogniser's sub-window and the newest samples it
-    reads (None: the whole window)."""
+    reads (None: the whole window); ``clip``: the limit of its standardised statistics
+    (None: none)."""
     if kind == "summary":
         module = SummaryClassifier(estimator.n_features_in_, n_tasks, length=length,
-                                   span=span)
+                                   span=span, clip=clip)
     elif kind == "windows":
         module = WindowClassifier(estimator.n_features_in_, estimator.window, n_tasks)
     else:
@@ -86,7 +87,7 @@ def fit_recognizer(estimator, windows, labels, seed):
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         module = new_recognizer(estimator, kind, n_tasks, length=summary_length(estimator),
-                                span=summary_span(estimator))
+                                span=summary_span(estimator), clip=estimator.recognizer_clip)
         if kind == "summary":
             # The statistics have no parameters: compute them once and solve the linear
             # classifier in closed form or to its optimum (Adam's 60 epochs stopped far

@@ -193,6 +193,11 @@ class SummaryClassifier(nn.Module):
     themselves (``benchmarks/task_free/results.md`` compares them); independent of the
     regression's backbone, so new tasks do not shift its inputs.
 
+    With ``clip``, each standardised statistic is limited to ``±clip`` (training sds from
+    the training mean) before the linear layer: a linear classifier extrapolates, so one
+    channel's glitch (a spike 39 sds out, as on a held-out OpenCap sit-to-stand) would
+    otherwise outvote every other channel and switch the mode.
+
     With ``length``, the statistics are those of ``length``-sample sub-windows: the model
     is fitted on the newest ``length`` samples of each training window, and a window's
     logits are the mean of its sub-windows' logits (the logits are affine in the
@@ -213,6 +218,10 @@ class SummaryClassifier(nn.Module):
         Read only the newest ``span`` samples of each window (its sub-windows, or its
         one summary); None reads the whole window. The span the evidence covers is
         what sets how soon the recogniser follows a change of mode.
+    clip : float or None, default=None
+        Limit of each standardised statistic, in training sds; None: no limit. The
+        linear layer is fitted on the statistics as they are (``fit_scaling`` returns
+        them unlimited), and the limit applies when the model runs.
 
     Examples
     --------
@@ -226,17 +235,22 @@ class SummaryClassifier(nn.Module):
     torch.Size([5, 4])
     >>> SummaryClassifier(3, 4, length=4, span=8)(torch.zeros(5, 16, 3)).shape
     torch.Size([5, 4])
+    >>> SummaryClassifier(3, 4, clip=6.0)(torch.zeros(5, 16, 3)).shape
+    torch.Size([5, 4])
     """
 
     reads_windows = True
 
-    def __init__(self, n_features, n_tasks, length=None, span=None):
+    def __init__(self, n_features, n_tasks, length=None, span=None, clip=None):
         super().__init__()
         for name, value in (("length", length), ("span", span)):
             if value is not None and int(value) < 1:
                 raise ValueError(f"{name} must be a positive number of samples, got {value}.")
+        if clip is not None and not float(clip) > 0:
+            raise ValueError(f"clip must be a positive number of sds or None, got {clip}.")
         self.length = None if length is None else int(length)
         self.span = None if span is None else int(span)
+        self.clip = None if clip is None else float(clip)
         self.register_buffer("stat_mean", torch.zeros(5 * n_features))
         self.register_buffer("stat_scale", torch.ones(5 * n_features))
         self.out = nn.Linear(5 * n_features, n_tasks)
@@ -284,8 +298,10 @@ class SummaryClassifier(nn.Module):
         """
         if self.span is not None:
             windows = windows[:, -self.span:]
-        return self.out((summary_statistics(windows, self.length) - self.stat_mean)
-                        / self.stat_scale)
+        standardised = (summary_statistics(windows, self.length) - self.stat_mean) / self.stat_scale
+        if self.clip is not None:
+            standardised = standardised.clamp(-self.clip, self.clip)
+        return self.out(standardised)
 
 
 def _channel_statistics(xt, eps):
@@ -305,11 +321,12 @@ class FoldedSummaryClassifier(nn.Module):
     The same logits (up to float32 rounding) with fewer operations, because a device
     artifact runs every operation once per control tick and, at this size, each costs
     onnxruntime about a microsecond whatever its arithmetic: the standardisation is
-    folded into the linear layer, only the logits of the chosen tasks are kept, and the
-    statistics are reduced along the time axis of the ``(batch, F, window)`` layout (the
+    folded into the linear layer (a ``clip`` becomes per-statistic bounds on the raw
+    statistics: two element-wise operations), only the logits of the chosen tasks are
+    kept, and the statistics are reduced along the time axis of the ``(batch, F, window)`` layout (the
     TCN's own: its transpose serves both), the mean and the sd by one layer-norm node.
-    The whole window's recogniser is 9 graph operations, softmax included (13 with the
-    explicit formula, 18 unfolded); ``benchmarks/task_free_latency/results.md``
+    The whole window's recogniser is 9 graph operations, softmax included, 11 with a
+    ``clip`` (13 with the explicit formula, 18 unfolded); ``benchmarks/task_free_latency/results.md``
     measures the step.
 
     Parameters
@@ -346,10 +363,17 @@ class FoldedSummaryClassifier(nn.Module):
         self.n_features = n_stats // 5
         self.length, self.span = classifier.length, classifier.span
         weight = weight.T  # (5 statistics x F, n_columns): summary_statistics' order
+        mean, scale = classifier.stat_mean.double(), classifier.stat_scale.double()
         if self.length is None:  # one summary: _channel_statistics' order, (F x 5)
             weight = weight.reshape(5, self.n_features, -1).transpose(0, 1)
+            mean, scale = (v.reshape(5, self.n_features).T.reshape(-1) for v in (mean, scale))
         self.register_buffer("weight", weight.reshape(n_stats, -1).float().contiguous())
         self.register_buffer("bias", bias.float())
+        self.clip = classifier.clip
+        if self.clip is not None:
+            # |(s - mean) / scale| <= clip  <=>  mean - clip scale <= s <= mean + clip scale
+            self.register_buffer("low", (mean - self.clip * scale).float())
+            self.register_buffer("high", (mean + self.clip * scale).float())
         self.eps = 1e-6
 
     def forward(self, windows):
@@ -374,6 +398,8 @@ class FoldedSummaryClassifier(nn.Module):
             # Not the layer-norm form: on the gathered (batch, positions, length, F)
             # tensor its transpose made the ONNX step 2.4 times as slow.
             flat = summary_statistics(windows[:, -reads:], self.length)
+        if self.clip is not None:
+            flat = torch.maximum(torch.minimum(flat, self.high), self.low)
         # addmm: one Gemm in ONNX instead of MatMul and Add.
         return torch.addmm(self.bias, flat, self.weight)
 

@@ -59,3 +59,22 @@ def test_a_run_split_by_seed_says_which_seeds_it_ran(benchmark):
     assert benchmark._seed_text({"seeds": 1, "first_seed": 0}) == "seed 0"
     assert benchmark._seed_text({"seeds": 1, "first_seed": 3}) == "seed 3"
     assert benchmark._seed_text({"seeds": 2, "first_seed": 3}) == "seeds 3-4"
+
+
+def test_the_header_lists_only_runs_that_some_record_comes_from(benchmark):
+    def run(revision, seeds, first=0, date="d"):
+        return {"revision": revision, "datasets": "opencap", "variants": "new",
+                "seeds": seeds, "first_seed": first, "date": date}
+
+    def record(revision, seed):
+        return {"revision": revision, "dataset": "opencap", "variant": "new", "seed": seed}
+
+    replaced, rerun, other = run("aaa", 2), run("aaa", 2), run("bbb", 1, first=2)
+    kept_partly = run("ccc", 3)
+    results = {"runs": [kept_partly, replaced, rerun, other],
+               "records": [record("aaa", 0), record("aaa", 1), record("bbb", 2),
+                           record("ccc", 2)]}
+    # The rerun of the same revision and seeds replaced the first run's records.
+    described = benchmark.runs_with_records(results)
+    assert [r is x for r, x in zip(described, [kept_partly, rerun, other])] == [True] * 3
+    assert len(described) == 3

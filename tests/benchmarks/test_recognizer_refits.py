@@ -31,8 +31,8 @@ def test_sub_window_rows_refit_the_models_own_recogniser(stream):
     X, y, task = stitch_stream(stream, repeats=2)
     steady = steady_state_mask(task, RATE, after=0.3)
     rows = script.sub_window_rows(model, X, y, task, RATE, steady)
-    assert [(r["classifier"], r["length"], r["span"]) for r in rows] == list(
-        script.SUB_WINDOWS)
+    assert [(r["classifier"], r["length"], r["span"], r["clip"])
+            for r in rows] == list(script.SUB_WINDOWS)
     # The model keeps its own recogniser and setting.
     assert model.recognizer_classifier == "lda"
     assert model.recognizer_window is None and model.recognizer_.length is None

@@ -210,7 +210,8 @@ def test_artifact_carries_the_recogniser_and_streams_task_free(modes_model, stit
     meta = export_model(modes_model, path, format=fmt, sampling_rate=RATE)
     assert meta["recognizer"] == modes_model.recognizer_.kind == "summary"  # the default
     assert meta["recognizer_settings"] == {"recognizer_window": None,
-                                           "recognizer_span": None}  # the whole window
+                                           "recognizer_span": None,  # the whole window
+                                           "recognizer_clip": 6.0}
     assert meta["task_proba"]["shape"] == ["batch", 2]
     eager = StreamingPredictor(modes_model, task="auto", switcher=SWITCHING)
     device = StreamingPredictor.from_artifact(path, task="auto", switcher=SWITCHING)
@@ -461,7 +462,7 @@ def test_a_span_recogniser_exports_saves_and_loads(stitched, tmp_path, window_se
 
     meta = export_model(est, tmp_path / "m.onnx", sampling_rate=RATE)
     assert meta["recognizer_settings"] == {"recognizer_window": window_setting,
-                                           "recognizer_span": 4}
+                                           "recognizer_span": 4, "recognizer_clip": 6.0}
     windows = stitched[causal_window_indices(len(stitched), est.window)].astype(np.float32)
     session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
     np.testing.assert_allclose(session.run(["task_proba"], {"windows": windows})[0], proba,

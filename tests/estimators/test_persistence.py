@@ -110,6 +110,22 @@ def test_load_model_refuses_other_files(tmp_path):
         load_model(tmp_path / "other.pt")
 
 
+@pytest.mark.parametrize("renamed", ["estimator", "strategy"])
+def test_load_model_names_a_class_this_version_does_not_know(gait, tmp_path, renamed):
+    # A file from a newer (or foreign) version whose estimator or strategy class is unknown.
+    est = learn(incremental(strategy=Replay()), gait, n_tasks=1)
+    save_model(est, tmp_path / "model.pt")
+    archive = torch.load(tmp_path / "model.pt", weights_only=True)
+    if renamed == "estimator":
+        archive["class"] = "FutureRegressor"
+    else:
+        archive["params"]["strategy"]["class"] = "FutureStrategy"
+    torch.save(archive, tmp_path / "future.pt")
+    name = "FutureRegressor" if renamed == "estimator" else "FutureStrategy"
+    with pytest.raises(ValueError, match=f"cannot be loaded: .*{renamed} '{name}'.*does not know"):
+        load_model(tmp_path / "future.pt")
+
+
 def test_save_model_refuses_strategies_it_cannot_rebuild(gait, tmp_path):
     class Custom(Replay):
         pass

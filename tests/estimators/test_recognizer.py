@@ -270,3 +270,83 @@ def test_recognizer_span_is_validated():
     for bad in (0, "auto", 2.5):
         with pytest.raises(ValueError, match="recognizer_span"):
             incremental(recognizer_span=bad).fit(X, y, task=task, sequence=sequence)
+
+
+@pytest.fixture(scope="module")
+def opencap_three():
+    """Three bundled OpenCap activities (real: 81 residual-body channels), learned in
+    order with the statistics limited (the default) and unlimited."""
+    from skprospective.datasets import load_opencap_activities, residual_limb
+
+    bunch = residual_limb(load_opencap_activities(target="knee_angle_r"),
+                          target="knee_angle_r", level="transfemoral")
+    X, y = bunch.data.to_numpy(), np.asarray(bunch.target, dtype=float).ravel()
+    task, sequence = np.asarray(bunch.task), np.asarray(bunch.sequence)
+    models = {}
+    for clip in (6.0, None):
+        est = incremental(strategy="replay", max_epochs=1, recognizer_clip=clip)
+        for label in ("walking", "sit_to_stand", "squat"):
+            part = task == label
+            est.partial_fit(X[part], y[part], task=label, sequence=sequence[part])
+        models[clip] = est
+    walking = X[sequence == sequence[task == "walking"][0]][:120]  # one walking trial
+    return models, walking
+
+
+def test_recognizer_clip_keeps_a_glitch_in_one_channel_from_switching_the_mode(
+        opencap_three):
+    """A one-sample spike in one sensor channel (a glitch) flips the unlimited linear
+    recogniser to another mode, for some window that holds it, on many channels; limited
+    to the default ±6 training sds, on few."""
+    models, walking = opencap_three
+    for est in models.values():
+        assert np.all(est.predict_task(walking) == "walking")
+    glitches = []
+    for channel in range(walking.shape[1]):
+        for sign in (1, -1):
+            glitch = walking.copy()
+            glitch[60, channel] += sign * (1e3 * walking[:, channel].std() + 1e3)
+            glitches.append(glitch)
+    copy = np.repeat(np.arange(len(glitches)), len(walking))  # a trial of its own each
+    flipped = {}
+    for clip, est in models.items():
+        recognised = est.predict_task(np.concatenate(glitches), sequence=copy)
+        flipped[clip] = np.mean([np.any(recognised[copy == i] != "walking")
+                                 for i in range(len(glitches))])
+    # Measured on this data: 77 of 162 glitches unlimited, 2 limited.
+    assert flipped[None] > 0.3 and flipped[6.0] < 0.05, flipped
+
+
+def test_recognizer_clip_survives_save_load_and_export(opencap_three, tmp_path):
+    import onnxruntime as ort
+
+    from skprospective import load_model, save_model
+    from skprospective.deploy import export_model
+    from skprospective.preprocessing import causal_window_indices
+
+    models, walking = opencap_three
+    est = models[6.0]
+    assert est.recognizer_.clip == 6.0 and models[None].recognizer_.clip is None
+    glitch = walking.copy()
+    glitch[60] += 1e3  # every channel: every statistic beyond the limit
+    save_model(est, tmp_path / "model.skp")
+    loaded = load_model(tmp_path / "model.skp")
+    assert loaded.recognizer_clip == 6.0 and loaded.recognizer_.clip == 6.0
+    np.testing.assert_array_equal(loaded.predict_task_proba(glitch),
+                                  est.predict_task_proba(glitch))
+    # The ONNX artifact limits the statistics too: its probabilities are the estimator's.
+    meta = export_model(est, tmp_path / "model.onnx", sampling_rate=100)
+    assert meta["recognizer_settings"]["recognizer_clip"] == 6.0
+    session = ort.InferenceSession(str(tmp_path / "model.onnx"),
+                                   providers=["CPUExecutionProvider"])
+    windows = glitch[causal_window_indices(len(glitch), est.window)].astype(np.float32)
+    proba = session.run(["task_proba"], {"windows": windows})[0]
+    np.testing.assert_allclose(proba, est.predict_task_proba(glitch), atol=1e-4)
+    assert not np.allclose(models[None].predict_task_proba(glitch), proba, atol=1e-2)
+
+
+def test_recognizer_clip_is_validated():
+    X, y, task, sequence = make_gait()
+    for bad in (0, -1.0, "auto"):
+        with pytest.raises(ValueError, match="recognizer_clip"):
+            incremental(recognizer_clip=bad).fit(X, y, task=task, sequence=sequence)

@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from skprospective.nn import FoldedSummaryClassifier, SummaryClassifier
+from skprospective.nn._recognizer import summary_statistics
 
 
 @settings(max_examples=40, deadline=None)
@@ -15,7 +16,9 @@ from skprospective.nn import FoldedSummaryClassifier, SummaryClassifier
 def test_folded_summary_equals_the_fitted_recogniser(n_features, window, n_tasks, seed,
                                                      data):
     generator = torch.Generator().manual_seed(seed)
-    module = SummaryClassifier(n_features, n_tasks)
+    # With a limit, the windows below (twice the training scale) cross it often.
+    clip = data.draw(st.one_of(st.none(), st.floats(0.5, 4.0)))
+    module = SummaryClassifier(n_features, n_tasks, clip=clip)
     with torch.no_grad():
         module.out.weight.normal_(generator=generator)
         module.out.bias.normal_(generator=generator)
@@ -38,6 +41,42 @@ def test_folded_summary_equals_the_fitted_recogniser(n_features, window, n_tasks
     before = folded(windows).detach().clone()
     module.fit_scaling(train * 5)
     torch.testing.assert_close(folded(windows).detach(), before)
+
+
+@pytest.mark.parametrize("length", [None, 4])
+def test_a_limit_bounds_what_a_glitch_in_one_channel_can_do(length):
+    generator = torch.Generator().manual_seed(0)
+    limited = SummaryClassifier(3, 4, length=length, clip=3.0)
+    limited.fit_scaling(torch.randn(200, 16, 3, generator=generator))
+    with torch.no_grad():
+        limited.out.weight.normal_(generator=generator)
+    unlimited = SummaryClassifier(3, 4, length=length)
+    unlimited.load_state_dict(limited.state_dict())
+    folded = FoldedSummaryClassifier(limited)
+    quiet = torch.randn(200, 16, 3, generator=generator)
+    with torch.no_grad():
+        # Windows whose statistics stay inside the limit: the limit changes nothing.
+        z = (summary_statistics(quiet, length) - limited.stat_mean) / limited.stat_scale
+        quiet = quiet[(z.abs() < 3.0).all(dim=1)][:50]
+        assert len(quiet) == 50
+        torch.testing.assert_close(limited(quiet), unlimited(quiet))
+        logits = {}
+        for size in (1e3, 1e6):
+            glitch = quiet.clone()
+            glitch[:, 10, 1] += size  # one sample of one channel
+            logits[size] = (limited(glitch), folded(glitch), unlimited(glitch))
+    # Limited: a spike a thousand times larger moves the logits no further (saturated),
+    # in the artifact's folded form too; unlimited, they grow with the spike.
+    torch.testing.assert_close(logits[1e3][0], logits[1e6][0])
+    torch.testing.assert_close(logits[1e6][1], logits[1e6][0], rtol=1e-4, atol=1e-3)
+    assert (logits[1e6][2] - logits[1e3][2]).abs().max() > 100 * (
+        logits[1e3][0] - unlimited(quiet)).abs().max()
+
+
+def test_a_limit_must_be_positive():
+    for bad in (0, -1.0):
+        with pytest.raises(ValueError, match="clip"):
+            SummaryClassifier(1, 2, clip=bad)
 
 
 def test_folded_summary_keeps_every_column_by_default():
