@@ -210,8 +210,8 @@ BASE_PARAMETERS = """\
         training) outvotes every other channel and switches the mode. The classifier is
         fitted on the statistics as they are; the limit applies when it runs (in an
         exported artifact too: two element-wise operations).
-        ``benchmarks/recognizer_training/results.md`` compares limits on the same
-        windows of every shared dataset.
+        ``benchmarks/recognizer_clip/results.md`` compares limits (and fitting on the
+        limited statistics) on the same windows of every shared dataset.
     n_threads : int, "auto" or None, default="auto"
         Threads of torch's intra-op pool (and of the BLAS/OpenMP pools, through
         threadpoolctl) while the estimator fits, predicts or transforms; the caller's
