@@ -82,20 +82,27 @@ def limited_recognizer(estimator, windows, labels, clip, fitted_limited=False):
     return module.eval()
 
 
-def limited_share(estimator, module, stream):
-    """Share of the stitched stream's windows with a standardised statistic beyond the
-    module's limit (0 without one)."""
-    if module.clip is None:
-        return 0.0
+def stream_statistics(estimator, stream):
+    """The whole-window summary statistics of the stitched stream's windows (the same
+    for every candidate: computed once per cell)."""
     X, _, _ = stitch_stream(stream, repeats=2)
     windows, _ = estimator._inference_inputs(X, None, None, need_task=False)
     with torch.no_grad():
-        z = (summary_statistics(windows) - module.stat_mean) / module.stat_scale
+        return summary_statistics(windows)
+
+
+def limited_share(module, statistics):
+    """Share of the windows whose ``statistics`` have a standardised value beyond the
+    module's limit (0 without one)."""
+    if module.clip is None:
+        return 0.0
+    z = (statistics - module.stat_mean) / module.stat_scale
     return float((z.abs() > module.clip).any(dim=1).double().mean())
 
 
 def run_cell(stream, seed, rate):
     estimator, handed = TRAINING.fit_estimator(stream, seed, 1)
+    statistics = stream_statistics(estimator, stream)
     rows = []
     for name, (clip, fitted_limited) in CANDIDATES.items():
         module = limited_recognizer(estimator, handed.windows, handed.labels, clip,
@@ -103,7 +110,7 @@ def run_cell(stream, seed, rate):
         scores = TRAINING.score(estimator, module, stream, rate)
         scores.pop("decisions")
         rows.append({"candidate": name, **scores,
-                     "limited_share": limited_share(estimator, module, stream)})
+                     "limited_share": limited_share(module, statistics)})
     return rows
 
 

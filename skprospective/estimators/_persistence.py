@@ -229,12 +229,16 @@ def _checked_name(estimator):
     return name
 
 
+class _UnknownClassError(ValueError):
+    """A file names an estimator or strategy class that this version does not know."""
+
+
 def _known_class(name, classes, what):
     """``classes[name]``; a name this version does not know (a file from a newer or a
-    foreign version) is a ValueError that names what it knows."""
+    foreign version) is an :class:`_UnknownClassError` that names what it knows."""
     if name not in classes:
-        raise ValueError(f"the file holds a {what} {name!r} that this version of "
-                         f"skprospective does not know (it knows {sorted(classes)}).")
+        raise _UnknownClassError(f"the file holds a {what} {name!r} that this version of "
+                                 f"skprospective does not know (it knows {sorted(classes)}).")
     return classes[name]
 
 
@@ -282,9 +286,7 @@ def load_model(path):
         )
     try:
         return _restored(archive)
-    except ValueError as error:
-        if "does not know" not in str(error):
-            raise
+    except _UnknownClassError as error:
         raise ValueError(f"{path} cannot be loaded: {error}") from None
 
 
