@@ -117,6 +117,13 @@ VARIANTS = {
     # the same members, ran the records up to 95b9a81), at min_steps=0 and at the defaults.
     "new0+ensemble3": ({"min_steps": 0}, {}),
     "new+ensemble3": ({}, {}),
+    # Regularisation and capacity at the defaults: does an L2 penalty, a smaller step or a
+    # wider network make the last task's R² depend less on the initialisation?
+    "new+wd1e-4": ({"weight_decay": 1e-4}, {}),
+    "new+wd1e-3": ({"weight_decay": 1e-3}, {}),
+    "new+lr3e-4": ({"lr": 3e-4}, {}),
+    "new+channels64": ({"backbone_params": {"channels": 64}}, {}),
+    "new+head64": ({"head_hidden": 64}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
