@@ -121,6 +121,8 @@ VARIANTS = {
     # wider network make the last task's R² depend less on the initialisation?
     "new+wd1e-4": ({"weight_decay": 1e-4}, {}),
     "new+wd1e-3": ({"weight_decay": 1e-3}, {}),
+    "new+wd3e-3": ({"weight_decay": 3e-3}, {}),
+    "new+wd1e-2": ({"weight_decay": 1e-2}, {}),
     "new+lr3e-4": ({"lr": 3e-4}, {}),
     "new+channels64": ({"backbone_params": {"channels": 64}}, {}),
     "new+head64": ({"head_hidden": 64}, {}),
