@@ -5,12 +5,13 @@ different length (284 to 3425 training samples) learned in sequence with replay 
 budget (10 epochs, no minimum of steps), scored on every task's held-out end after the
 last one.
 
-The bound comes from ``benchmarks/seed_spread/`` (``run.py``, ``results.md``): over seeds
-0-5 at this budget the standard deviation of the mean R² was 0.025 with the default
-rehearsal pool (``"all"``) and 0.071 with the paper's pool (``"validation"``, the old
-default); over seeds 0-2, which the test uses, 0.017 and 0.076. A bound of 0.04 sits more
-than twice above the first and half below the second, so the test fails on the old default
-(the strict ``xfail``). Scores depend on the thread count too (``n_threads="auto"`` is 1).
+The bound comes from ``benchmarks/seed_spread/`` (``run.py``, ``results.md``): at this
+budget the standard deviation of the mean R² over seeds is about 0.02 at the defaults (with
+or without the weight decay), and 0.07 with both defaults this project changed at this
+budget undone (the paper's pool ``"validation"`` and no weight decay). A bound of 0.04 sits
+about twice above the first and half below the second, so the test fails on the old
+defaults (the strict ``xfail``). Scores depend on the thread count too (``n_threads="auto"``
+is 1).
 """
 
 import numpy as np
@@ -39,7 +40,7 @@ def mean_r2(stream, seed, **params):
 
 @pytest.mark.parametrize("params", [
     pytest.param({}, id="defaults"),
-    pytest.param({"rehearsal_pool": "validation"}, id="old-default-pool",
+    pytest.param({"rehearsal_pool": "validation", "weight_decay": 0.0}, id="old-defaults",
                  marks=pytest.mark.xfail(strict=True, reason="the spread the defaults fixed")),
 ])
 def test_mean_r2_spread_over_seeds_is_small(stream, params):

@@ -65,67 +65,69 @@ MODELS = (*CONTINUAL, *CLASSIC, "joint")
 #: reproducible after the defaults change.
 OLD = {"window": 32, "max_epochs": 30, "patience": 10, "batch_size": 100,
        "optimizer": "adam", "lr": 1e-3, "validation_fraction": 0.2,
-       "rehearsal_pool": "validation", "rehearsal_size": 3000, "min_steps": 0}
+       "rehearsal_pool": "validation", "rehearsal_size": 3000, "min_steps": 0,
+       "weight_decay": 0.0}
 OLD_STRATEGIES = {"prospective": {"imagined_fraction": 0.5, "horizon": 1, "budget": "shared",
                                   "imagine_if": "always"}}
 
+#: The defaults of 2026-12-23, before ``weight_decay=1e-3`` ("new1"), and of 2026-12-17,
+#: before ``min_steps="auto"`` as well ("new0"; 2000 steps at the default 30 epochs).
+NEW1 = {"weight_decay": 0.0}
+NEW0 = {**NEW1, "min_steps": 0}
+
 #: name -> (estimator parameters, strategy name -> strategy parameters). "new" is the
-#: code's current defaults; "new0" the defaults of 2026-12-17 (before ``min_steps="auto"``,
-#: which is 2000 steps at the default 30 epochs); the others are the ablations behind each
-#: default change. Records of "new+min_steps2000" (the same parameters as "new") are kept
-#: under "new".
+#: code's current defaults, "new1" and "new0" the earlier ones (above); the others are
+#: the ablations behind each default change. Records of "new+min_steps2000" (the same
+#: parameters as "new1") are kept under "new1", those of "new+wd1e-3" under "new".
 VARIANTS = {
     "old": (OLD, OLD_STRATEGIES),
     "new": ({}, {}),
-    "new0": ({"min_steps": 0}, {}),
-    "new+pool_validation": ({"rehearsal_pool": "validation"}, {}),
-    "new+prospective_shared": ({}, {"prospective": {"budget": "shared"}}),
-    "new+prospective_always": ({}, {"prospective": {"imagine_if": "always"}}),
+    "new1": (NEW1, {}),
+    "new0": (NEW0, {}),
+    "new1+pool_validation": ({**NEW1, "rehearsal_pool": "validation"}, {}),
+    "new1+prospective_shared": (NEW1, {"prospective": {"budget": "shared"}}),
+    "new1+prospective_always": (NEW1, {"prospective": {"imagine_if": "always"}}),
     # Imagine only from a g that beats persistence on the task's validation transitions.
-    "new+prospective_skilled": ({}, {"prospective": {"imagine_if": "skilled"}}),
-    "new0+prospective_skilled": ({"min_steps": 0}, {"prospective": {"imagine_if": "skilled"}}),
+    "new1+prospective_skilled": (NEW1, {"prospective": {"imagine_if": "skilled"}}),
+    "new0+prospective_skilled": (NEW0, {"prospective": {"imagine_if": "skilled"}}),
     # The paper's two prospective settings, one at a time, at the cheaper min_steps=0.
-    "new0+prospective_shared": ({"min_steps": 0}, {"prospective": {"budget": "shared"}}),
-    "new0+prospective_always": ({"min_steps": 0}, {"prospective": {"imagine_if": "always"}}),
+    "new0+prospective_shared": (NEW0, {"prospective": {"budget": "shared"}}),
+    "new0+prospective_always": (NEW0, {"prospective": {"imagine_if": "always"}}),
     # Training stability on short tasks (OpenCap's last task, drop jump, has 410 training
     # samples: 82 of them decide early stopping).
-    "new0+patience30": ({"min_steps": 0, "patience": 30}, {}),
-    "new0+epochs60": ({"min_steps": 0, "max_epochs": 60}, {}),
+    "new0+patience30": ({**NEW0, "patience": 30}, {}),
+    "new0+epochs60": ({**NEW0, "max_epochs": 60}, {}),
     # Window length against the sampling rate: 32 samples are 0.32 s at 100 Hz (EPIC,
     # OpenCap, Hamner) and 0.53 s at 60 fps (CMU). On CMU window 64 cannot run: its run
     # clip has 60 samples, fewer than 64 / 0.8 (the estimator says so and fails the cell).
-    "new0+window16": ({"min_steps": 0, "window": 16}, {}),
-    "new0+window64": ({"min_steps": 0, "window": 64}, {}),
+    "new0+window16": ({**NEW0, "window": 16}, {}),
+    "new0+window64": ({**NEW0, "window": 64}, {}),
     # Dropout (0 by default, for speed: benchmarks/backbones/results.md): does it steady
     # the short tasks?
-    "new0+dropout0.1": ({"min_steps": 0, "backbone_params": {"dropout": 0.1}}, {}),
+    "new0+dropout0.1": ({**NEW0, "backbone_params": {"dropout": 0.1}}, {}),
     # Learning-rate schedule within each task's run (the default is a constant rate).
-    "new0+cosine": ({"min_steps": 0, "lr_schedule": "cosine"}, {}),
-    "new0+plateau": ({"min_steps": 0, "lr_schedule": "plateau"}, {}),
+    "new0+cosine": ({**NEW0, "lr_schedule": "cosine"}, {}),
+    "new0+plateau": ({**NEW0, "lr_schedule": "plateau"}, {}),
     # Initialisation apart from batch order (SplitSeedRegressor): both from random_state
     # by separate streams, or one of them held at seed 0 while random_state moves the other.
-    "new0+seeds_split": ({"min_steps": 0}, {}),
-    "new0+init_fixed": ({"min_steps": 0}, {}),
-    "new0+backbone_fixed": ({"min_steps": 0}, {}),
-    "new0+heads_fixed": ({"min_steps": 0}, {}),
-    "new0+order_fixed": ({"min_steps": 0}, {}),
-    "new+init_fixed": ({}, {}),
+    "new0+seeds_split": (NEW0, {}),
+    "new0+init_fixed": (NEW0, {}),
+    "new0+backbone_fixed": (NEW0, {}),
+    "new0+heads_fixed": (NEW0, {}),
+    "new0+order_fixed": (NEW0, {}),
+    "new1+init_fixed": (NEW1, {}),
     # A new task's head starts as a copy of the last one instead of at random.
-    "new0+head_previous": ({"min_steps": 0, "head_init": "previous"}, {}),
-    "new0+head_zero_output": ({"min_steps": 0}, {}),
+    "new0+head_previous": ({**NEW0, "head_init": "previous"}, {}),
+    "new0+head_zero_output": (NEW0, {}),
     # The mean of three models from three seeds (SeedEnsembleRegressor; its prototype,
     # the same members, ran the records up to 95b9a81), at min_steps=0 and at the defaults.
-    "new0+ensemble3": ({"min_steps": 0}, {}),
-    "new+ensemble3": ({}, {}),
-    # Regularisation and capacity at the defaults: does an L2 penalty, a smaller step or a
-    # wider network make the last task's R² depend less on the initialisation?
+    "new0+ensemble3": (NEW0, {}),
+    "new1+ensemble3": (NEW1, {}),
+    # The L2 penalty (weight_decay; 1e-3 is the default since 2026-12-24): does it make
+    # the last task's R² depend less on the initialisation?
     "new+wd1e-4": ({"weight_decay": 1e-4}, {}),
-    "new+wd1e-3": ({"weight_decay": 1e-3}, {}),
     "new+wd3e-3": ({"weight_decay": 3e-3}, {}),
     "new+wd1e-2": ({"weight_decay": 1e-2}, {}),
-    "new+lr3e-4": ({"lr": 3e-4}, {}),
-    "new+channels64": ({"backbone_params": {"channels": 64}}, {}),
-    "new+head64": ({"head_hidden": 64}, {}),
     "old+pool_all": ({**OLD, "rehearsal_pool": "all"}, OLD_STRATEGIES),
     "old+window16": ({**OLD, "window": 16}, OLD_STRATEGIES),
     "old+window64": ({**OLD, "window": 64}, OLD_STRATEGIES),
@@ -219,11 +221,11 @@ VARIANT_CLASSES = {"new0+seeds_split": SplitSeedRegressor,
                    "new0+backbone_fixed": BackboneFixedRegressor,
                    "new0+heads_fixed": HeadsFixedRegressor,
                    "new0+order_fixed": OrderFixedRegressor,
-                   "new+init_fixed": InitFixedRegressor,
+                   "new1+init_fixed": InitFixedRegressor,
                    "new0+head_zero_output": ZeroOutputRegressor}
 
 #: Variants whose model is a SeedEnsembleRegressor of this many members.
-ENSEMBLES = {"new0+ensemble3": 3, "new+ensemble3": 3}
+ENSEMBLES = {"new0+ensemble3": 3, "new1+ensemble3": 3}
 
 
 def continual_model(name, variant):

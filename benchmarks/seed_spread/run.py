@@ -3,13 +3,14 @@
 Bundled OpenCap, four activities of very different length (walking, walking with trunk
 sway, sit-to-stand, drop jump: the test's stream, the accuracy benchmark's split), replay at
 10 epochs per task with no minimum of steps, scored with the true task after the last one.
-Each setting (the estimator's defaults, the old default pool, two torch threads) is fitted
+Each setting (the estimator's defaults, without the weight decay, with the old default pool,
+with both old defaults, two torch threads) is fitted
 with every seed; for each fit the mean R² over the four tasks; per setting the standard
 deviation over all seeds and over the test's seeds 0-2. The 2-thread setting answers
 whether results depend on the torch thread count (``n_threads="auto"`` is 1). Writes
 ``results.json`` and ``results.md`` beside this file.
 
-Run: ``python benchmarks/seed_spread/run.py`` (about 5 minutes alone).
+Run: ``python benchmarks/seed_spread/run.py`` (about 10 minutes alone).
 """
 
 import argparse
@@ -29,7 +30,10 @@ from skprospective.evaluation import benchmark_streams, task_incremental
 HERE = Path(__file__).resolve().parent
 TASKS = ["walking", "walking_trunk_sway", "sit_to_stand", "drop_jump"]
 #: name -> estimator parameters on top of the test's budget.
-SETTINGS = {"defaults": {}, "old default pool (validation)": {"rehearsal_pool": "validation"},
+SETTINGS = {"defaults": {}, "no weight decay": {"weight_decay": 0.0},
+            "old default pool (validation)": {"rehearsal_pool": "validation"},
+            "old defaults (validation pool, no weight decay)": {"rehearsal_pool": "validation",
+                                                               "weight_decay": 0.0},
             "defaults, 2 torch threads": {"n_threads": 2}}
 TEST_SEEDS = (0, 1, 2)
 BUDGET = {"strategy": "replay", "max_epochs": 10, "min_steps": 0, "recognizer": None}

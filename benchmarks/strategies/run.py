@@ -56,7 +56,7 @@ TRAIN_FRACTION = 0.8
 SETUP = dict(
     backbone="tcn", backbone_params={"channels": 32, "n_blocks": 3}, window=32,
     optimizer="sgd", lr=1e-3, momentum=0.9, batch_size=100, max_epochs=5,
-    rehearsal_size=3000,
+    rehearsal_size=3000, weight_decay=0.0,  # the paper's setting, as recorded
 )
 #: (row name, strategy name in ``STRATEGIES``, its parameters); defaults only, in the
 #: paper's Table 1 C-D order.

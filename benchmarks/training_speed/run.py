@@ -117,7 +117,7 @@ def ours(X, y):
     # min_steps=0: exactly EPOCHS epochs, the plain loop's number of steps.
     est = TaskIncrementalRegressor(strategy=FineTuning(), window=WINDOW, max_epochs=EPOCHS,
                                    patience=EPOCHS + 1, batch_size=BATCH, min_steps=0,
-                                   random_state=0)
+                                   weight_decay=0.0, random_state=0)  # as the plain loop
     start = time.perf_counter()
     est.partial_fit(X, y)
     return time.perf_counter() - start, est

@@ -108,8 +108,14 @@ BASE_PARAMETERS = """\
         Learning rate of the optimiser.
     momentum : float, default=0.9
         Momentum of ``"sgd"`` (unused by Adam).
-    weight_decay : float, default=0.0
-        L2 penalty (the optimiser's ``weight_decay``).
+    weight_decay : float, default=1e-3
+        L2 penalty (the optimiser's ``weight_decay``, on every parameter of the model).
+        It makes the model depend far less on its initialisation: on the OpenCap
+        activities the last task's R² moved over seeds several times as much without
+        it, and the mean R² rose above a per-task random forest's with it. 0.0 is the
+        paper's setting (it names no penalty) and the default before 0.1;
+        ``benchmarks/accuracy/results.md`` (variants ``new1`` and ``new+wd*``) holds
+        the measurements behind the default.
     patience : int, default=10
         Early-stopping patience in epochs on the validation loss.
     min_steps : int or "auto", default="auto"
@@ -347,7 +353,7 @@ class _BaseTaskIncremental(RegressorMixin, BaseEstimator, metaclass=ABCMeta):
         optimizer="adam",
         lr=1e-3,
         momentum=0.9,
-        weight_decay=0.0,
+        weight_decay=1e-3,
         patience=10,
         min_steps="auto",
         lr_schedule="constant",

@@ -85,7 +85,21 @@ def test_the_zero_output_prototype_starts_every_head_at_the_mean(script, gait):
 
 def test_the_ensemble_variants_are_seed_ensembles_of_three(script):
     """Their averaging is tested with the estimator (tests/estimators/test_ensemble.py)."""
-    for variant, min_steps in (("new0+ensemble3", 0), ("new+ensemble3", "auto")):
+    for variant, min_steps in (("new0+ensemble3", 0), ("new1+ensemble3", "auto")):
         model = script.continual_model("replay", variant)
         assert isinstance(model, SeedEnsembleRegressor) and model.n_members == 3
         assert model.estimator.min_steps == min_steps and model.estimator.recognizer is None
+
+
+def test_the_earlier_defaults_are_spelled_out(script):
+    """"new" follows the estimator's defaults; "new1", "new0" and "old" keep the earlier
+    ones whatever the defaults become."""
+    default = TaskIncrementalRegressor().get_params()
+    new = script.continual_model("replay", "new").get_params()
+    assert all(new[k] == default[k] for k in ("weight_decay", "min_steps", "rehearsal_pool"))
+    for variant in ("new1", "new0", "old", "new0+cosine", "new1+ensemble3"):
+        model = script.continual_model("replay", variant)
+        estimator = getattr(model, "estimator", model)
+        assert estimator.weight_decay == 0.0, variant
+    assert script.continual_model("replay", "new1").min_steps == "auto"
+    assert script.continual_model("replay", "new0").min_steps == 0

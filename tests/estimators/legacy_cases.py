@@ -19,7 +19,7 @@ FIXTURE = Path(__file__).with_name("legacy_predictions.npz")
 BASE = dict(window=8, max_epochs=2, min_steps=0, batch_size=64, validation_fraction=0.2,
             patience=10,
             rehearsal_size=3000, rehearsal_pool="validation", optimizer="adam", lr=1e-3,
-            head_hidden=32, random_state=0,
+            head_hidden=32, weight_decay=0.0, random_state=0,
             recognizer=None)  # predictions never depend on it; it only costs time
 DYNAMICS = {"dynamics_epochs": 2}
 #: The rehearsal composition of f01fbae (since then the defaults are "extra"/"responds").

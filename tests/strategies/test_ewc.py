@@ -71,7 +71,9 @@ def test_fisher_accumulates_online_and_the_anchor_moves_to_the_latest_task(gait)
 
 def test_a_large_lambda_holds_the_parameters_near_the_anchor(gait):
     def drift(strategy):
-        est = incremental(strategy=strategy, optimizer="sgd", lr=0.01, max_epochs=5)
+        # weight_decay=0: the penalty alone holds the parameters (decay pulls them to 0).
+        est = incremental(strategy=strategy, optimizer="sgd", lr=0.01, max_epochs=5,
+                          weight_decay=0.0)
         learn(est, gait, n_tasks=1)
         before = {n: p.detach().clone() for n, p in est.module_.backbone.named_parameters()}
         learn(est, gait, n_tasks=2, start=1)
