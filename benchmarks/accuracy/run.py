@@ -5,8 +5,9 @@ activities; EPIC 5 and 10 speeds; CMU locomotion; Hamner running, one stream per
 the tasks are learned in a fixed order and every task's held-out end (30 %) is scored after
 the last task. Models: the continual strategies none, replay, prospective, pnn, gem and
 ewc in ``TaskIncrementalRegressor`` with a *variant* of the estimator parameters (``old``:
-the defaults before the accuracy issue, ``new``: the code's current defaults, or an
-ablation), beside a Ridge and a random forest trained separately per task on the same
+the defaults before the accuracy issue, ``new``: the code's current defaults, ``new1``
+and ``new0``: the defaults before ``weight_decay=1e-3`` and before ``min_steps="auto"``,
+or an ablation), beside a Ridge and a random forest trained separately per task on the same
 causal windows and splits (``PerTaskRegressor``), and a joint multitask model (all tasks
 at once: the upper reference). Cells run through ``skprospective.evaluation.run_grid``
 (``--jobs``/``--scheduler``), one torch thread each.
@@ -391,8 +392,9 @@ def _mark(text, ok):
     return text if ok is None or ok else f"{text} ✗"
 
 
-def targets(table, records, variant="new", baseline="new0"):
-    """One row per dataset: each target at ``variant`` (✗ where missed, – where not run)."""
+def targets(table, records, variant="new", baseline="new0", fallback="new1"):
+    """One row per dataset: each target at ``variant`` (✗ where missed, – where not run);
+    a model not run at ``variant`` shows its ``fallback`` row, named in the model cell."""
     lines = [f"## Targets at the current defaults (`{variant}`)", "",
              f"✗ marks a missed target: gap to the forest ≥ {MIN_GAP}, sd of the mean R² ≤ "
              f"{MAX_SD}, sd of the last task's R² ≤ {MAX_SD_LAST}, prospective − replay ≥ "
@@ -401,7 +403,9 @@ def targets(table, records, variant="new", baseline="new0"):
              f"**train s** is the model's median training seconds per stream at `{variant}`, "
              f"beside (in brackets) replay's at `{baseline}`: separate runs, under different "
              "loads of the machine, so the ratio is rough. The forest row is the floor "
-             "itself: its spread over its own `random_state` is the test parts' noise.", "",
+             "itself: its spread over its own `random_state` is the test parts' noise. A "
+             f"model named with `({fallback})` was not run at `{variant}`: its row is the "
+             f"earlier defaults' (`{fallback}`).", "",
              "| dataset | model | gap | sd mean | sd w/o last | sd last | prosp − replay (p) "
              "| train s |", "|---|---|---|---|---|---|---|---|"]
     forest_variant = f"classic-w{window_of(variant)}"
@@ -413,6 +417,9 @@ def targets(table, records, variant="new", baseline="new0"):
         test = paired(records, dataset, variant)
         for model in ("forest", "replay", "prospective", "pnn", "gem", "joint"):
             key = (forest_variant if model == "forest" else variant, model)
+            label = model
+            if key not in part.index and (fallback, model) in part.index:
+                key, label = (fallback, model), f"{model} ({fallback})"
             if key not in part.index:
                 lines.append(f"| {dataset} | {model} | – | – | – | – | – | – |")
                 continue
@@ -431,7 +438,7 @@ def targets(table, records, variant="new", baseline="new0"):
                      f"{r['sd_r2_without_last']:.3f}",
                      _mark(f"{r['sd_last_r2']:.3f}", r["sd_last_r2"] <= MAX_SD_LAST),
                      versus, seconds]
-            lines.append(f"| {dataset} | {model} | " + " | ".join(cells) + " |")
+            lines.append(f"| {dataset} | {label} | " + " | ".join(cells) + " |")
     return lines + [""]
 
 
@@ -478,11 +485,13 @@ def render(results):
              "task mean; **gap** = mean − the per-task random forest's mean (target ≥ −0.01); "
              "time = median training seconds per task stream (contended machine: compare "
              "within a run only). Variants are parameter sets (`VARIANTS` in `run.py`): "
-             "**new** the current defaults (`min_steps=\"auto\"`: at least 2000 optimiser "
-             "steps per task at the default 30 epochs), **new0** the defaults before that "
-             "(`min_steps=0`), **old** the defaults before the accuracy issue; a record is "
-             "filed under the variant whose parameters it ran with, whatever the defaults "
-             "were at its code revision (the runs of `new+min_steps2000` are `new`).", ""]
+             "**new** the current defaults (`weight_decay=1e-3`, and `min_steps=\"auto\"`: "
+             "at least 2000 optimiser steps per task at the default 30 epochs), **new1** "
+             "the defaults before the weight decay (`weight_decay=0`), **new0** those "
+             "before `min_steps=\"auto\"` as well (`min_steps=0`), **old** the defaults "
+             "before the accuracy issue; a record is filed under the variant whose "
+             "parameters it ran with, whatever the defaults were at its code revision (the "
+             "runs of `new+min_steps2000` are `new1`, those of `new+wd1e-3` `new`).", ""]
     lines += targets(table, records)
     for dataset in BENCHMARKS:
         part = table[table["dataset"] == dataset]
