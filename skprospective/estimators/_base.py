@@ -140,9 +140,10 @@ BASE_PARAMETERS = """\
         Passed to every skorch training run (one per task and round).
     random_state : int, RandomState instance or None, default=None
         Seeds weight initialisation, batch order and reservoir sampling. On tasks of a
-        few hundred samples the initialisation makes most of the spread over seeds;
-        the batch order little (``benchmarks/accuracy/results.md``, the ``_fixed``
-        variants).
+        few hundred samples the initialisation made most of the spread over seeds
+        without the weight decay, the batch order little
+        (``benchmarks/accuracy/results.md``, the ``_fixed`` variants); ``weight_decay``
+        narrows it.
     recognizer : {"summary", "features", "windows"} or None, default="summary"
         The mode recogniser learned with the tasks, so that ``predict(X, task="auto")``
         can route each window to the head of its recognised task (task-free inference).
