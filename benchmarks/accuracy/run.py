@@ -426,7 +426,9 @@ def targets(table, records, variant="new", baseline="new0", fallback="new1"):
             r = part.loc[key]
             gap = r["mean_r2"] - forest_mean
             versus = "–"
-            if model == "prospective" and test and np.isfinite(test["mean_diff"]):
+            # The pairing is at ``variant``: a fallback row has none to show.
+            if (model == "prospective" and key[0] == variant and test
+                    and np.isfinite(test["mean_diff"])):
                 versus = _mark(f"{test['mean_diff']:+.3f}",
                                test["mean_diff"] >= MAX_LOSS_TO_REPLAY) + f" ({test['p']:.2g})"
             seconds = f"{r['train_s_per_stream']:.0f}"

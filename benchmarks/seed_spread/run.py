@@ -4,9 +4,9 @@ Bundled OpenCap, four activities of very different length (walking, walking with
 sway, sit-to-stand, drop jump: the test's stream, the accuracy benchmark's split), replay at
 10 epochs per task with no minimum of steps, scored with the true task after the last one.
 Each setting (the estimator's defaults, without the weight decay, with the old default pool,
-with both old defaults, two torch threads) is fitted
-with every seed; for each fit the mean R² over the four tasks; per setting the standard
-deviation over all seeds and over the test's seeds 0-2. The 2-thread setting answers
+with both old defaults, two torch threads) is fitted with every seed; for each fit the mean
+R² over the four tasks; per setting the standard deviation over all seeds and over the
+test's seeds 0-2. The 2-thread setting answers
 whether results depend on the torch thread count (``n_threads="auto"`` is 1). Writes
 ``results.json`` and ``results.md`` beside this file.
 
