@@ -6,7 +6,7 @@ in order; the held-out end of every task (30 %) is stitched, twice over, into on
 continuous stream (``evaluation.stitch_stream``), and predicted four ways
 (``evaluation.task_free_evaluation``): with the true task (oracle), window by window from
 the recogniser (auto), with decisions over time (switched: probability >= 0.8 for a
-0.1 s dwell, ``deploy.decide_modes``), and with the heads blended by the probabilities
+0.1 s dwell, recognised every 0.03 s: the defaults of ``deploy.decide_modes``), and with the heads blended by the probabilities
 (soft); a shared-head model (no task needed) learns the same stream as the reference.
 Reported per dataset, mean ± sd over seeds: balanced mode accuracy on steady-state samples
 (more than 0.3 s after a true change) and overall, mean switch delay after a true change,
@@ -47,11 +47,13 @@ from skprospective.metrics import r2, rmse
 HERE = Path(__file__).resolve().parent
 DEFAULT_DATA = Path(os.environ.get("SKPROSPECTIVE_SHARED_DATASETS",
                                    HERE.parents[2] / "shared" / "datasets"))
-THRESHOLD, DWELL, STEADY = 0.8, 0.1, 0.3
-#: (threshold, dwell s, recognition period s or None: every sample); the last rows run
-#: the recogniser only every period (``ModeSwitcher(period=)``) at the default decisions.
-DECISION_GRID = ([(t, d, None) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
-                 + [(THRESHOLD, DWELL, p) for p in (0.02, 0.05, 0.1)])
+#: The switcher's defaults: probability, dwell s, recognition period s; steady state: s
+#: after a true change.
+THRESHOLD, DWELL, PERIOD, STEADY = 0.8, 0.1, 0.03, 0.3
+#: (threshold, dwell s, recognition period s or None: every sample); the last rows vary
+#: the period (``ModeSwitcher(period=)``) at the default threshold and dwell.
+DECISION_GRID = ([(t, d, PERIOD) for t in (0.5, 0.6, 0.8, 0.9) for d in (0.05, 0.1, 0.2, 0.3)]
+                 + [(THRESHOLD, DWELL, p) for p in (None, 0.02, 0.05, 0.1)])
 #: (``recognizer_classifier``, ``recognizer_window``, ``recognizer_span``,
 #: ``recognizer_clip``) settings refitted on the same model's last recogniser training set
 #: (paired: same regression, same windows and labels, same seed); None: the whole window,
@@ -118,10 +120,11 @@ def decision_scores(model, task, decided, rate, prefix="", missed=False):
 
 
 def recognition(model, proba, task, rate, steady):
-    """The per-window and the switched (:data:`THRESHOLD`, :data:`DWELL`) modes of
+    """The per-window and the switched (:data:`THRESHOLD`, :data:`DWELL`, :data:`PERIOD`) modes of
     ``proba``, and the per-window balanced accuracy on the ``steady`` samples."""
     per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
-    switched = decide_modes(proba, model.tasks_, rate, threshold=THRESHOLD, dwell=DWELL)
+    switched = decide_modes(proba, model.tasks_, rate, threshold=THRESHOLD, dwell=DWELL,
+                            period=PERIOD)
     accuracy = balanced_accuracy_score(task[steady].astype(str),
                                        per_window[steady].astype(str))
     return per_window, switched, accuracy
@@ -203,7 +206,8 @@ def render(results):
                          f"at code {r['revision']} ({r['date']}, "
                          f"{r['seeds']} seeds, {r['wall_seconds'] / 60:.0f} min, overrides "
                          f"{r['overrides'] or 'none'})" for r in results["runs"]) + ".", "",
-             f"Decisions over time: probability ≥ {THRESHOLD} for {DWELL} s. Steady state: "
+             f"Decisions over time: probability ≥ {THRESHOLD} for {DWELL} s, recognised "
+             f"every {PERIOD} s (runs before the period default: every sample). Steady state: "
              f"more than {STEADY} s after a true change. Mean ± sd over seeds (and subjects). "
              "Targets: steady-state accuracy ≥ 0.99 (OpenCap, CMU), delay ≤ 0.3 s, ≤ 1 "
              "false switch per minute of steady locomotion, R² switched within 0.02 of "
@@ -325,7 +329,8 @@ def sub_window_table(frame):
 def decision_table(frame):
     """Switched accuracy, delay, false switches and R² per decision setting and dataset."""
     rows = nested_rows(frame, "decisions",
-                       {"dataset": None, "recognizer": "features", "seed": None})
+                       {"dataset": None, "recognizer": "features", "seed": None,
+                        "revision": None})
     if not rows:
         return []
     table = pd.DataFrame(rows)
@@ -333,23 +338,29 @@ def decision_table(frame):
              "Mean over seeds (and subjects) for each threshold, dwell and recognition "
              "period of `decide_modes` (period –: the recogniser on every sample; runs "
              "before the period existed have no period rows); the row in bold is the "
+             f"default (probability {THRESHOLD}, dwell {DWELL} s, every {PERIOD} s), the "
              "setting used above.", "",
              "| dataset | recogniser | threshold | dwell s | period s | accuracy (switched) | "
-             "switch delay s | false switches / min | R² switched |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    if "period" not in table:
-        table["period"] = np.nan
+             "switch delay s | false switches / min | of them in steady locomotion, per "
+             "min of it | R² switched |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for column in ("period", "steady_false_per_min"):
+        if column not in table:
+            table[column] = np.nan
     table["period"] = table["period"].fillna(0.0)  # 0: every sample (groupby drops NaN)
     keys = ["dataset", "recognizer", "threshold", "dwell", "period"]
     means = table.groupby(keys, sort=False)[["accuracy", "delay", "false_per_min",
-                                            "r2"]].mean().reset_index()
-    for r in means.to_dict(orient="records"):
-        bold = "**" if (r["threshold"], r["dwell"], r["period"]) == (THRESHOLD, DWELL, 0.0) \
+                                            "steady_false_per_min", "r2"]].mean()
+    for r in means.reset_index().to_dict(orient="records"):
+        bold = "**" if (r["threshold"], r["dwell"], r["period"]) == (THRESHOLD, DWELL, PERIOD) \
             else ""
         period = "–" if r["period"] == 0 else f"{r['period']:g}"
+        steady = ("–" if np.isnan(r["steady_false_per_min"])
+                  else f"{r['steady_false_per_min']:.2f}")
         lines.append(f"| {r['dataset']} | {r['recognizer']} | {bold}{r['threshold']}{bold} | "
-                     f"{bold}{r['dwell']}{bold} | {period} | {r['accuracy']:.3f} | "
-                     f"{r['delay']:.3f} | {r['false_per_min']:.2f} | {r['r2']:.3f} |")
+                     f"{bold}{r['dwell']}{bold} | {bold}{period}{bold} | {r['accuracy']:.3f} | "
+                     f"{r['delay']:.3f} | {r['false_per_min']:.2f} | {steady} | "
+                     f"{r['r2']:.3f} |")
     return lines
 
 

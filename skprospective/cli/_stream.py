@@ -55,9 +55,10 @@ def register(subparsers):
                     "switch (default 0.1)")
     io.add_argument("--mode-threshold", type=float, default=0.8,
                     help="--task auto: recogniser probability a new mode needs (default 0.8)")
-    io.add_argument("--mode-period", type=float, default=None,
-                    help="--task auto: seconds between two runs of the recogniser (default: "
-                    "every sample); an ONNX or saved model runs the heads alone in between")
+    io.add_argument("--mode-period", type=_non_negative_float, default=0.03,
+                    help="--task auto: seconds between two runs of the recogniser (default "
+                    "0.03; 0: every sample); an ONNX or saved model runs the heads alone in "
+                    "between")
     io.add_argument("--trace", action="store_true",
                     help="deprecated: run a TorchScript-traced module (model files only); "
                     "export an artifact instead")
@@ -110,7 +111,7 @@ def run(args):
     if args.task == "auto":  # decisions over time at the loop's rate, no faster than the joint
         switcher = {"sample_rate": args.rate, "max_rate": min(args.max_rate),
                     "dwell": args.mode_dwell, "threshold": args.mode_threshold,
-                    "period": args.mode_period}
+                    "period": args.mode_period or None}
     predictor = load_predictor(args.model, args.task, trace=args.trace, threads=args.threads,
                                switcher=switcher)
     samples = read_samples(args.data, predictor)
@@ -399,6 +400,12 @@ def _positive_float(text):
     if not 0 < value < float("inf"):
         raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
     return value
+
+
+def _non_negative_float(text):
+    if text.strip() in ("0", "0.0"):
+        return 0.0
+    return _positive_float(text)
 
 
 def _names(text):

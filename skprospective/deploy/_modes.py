@@ -40,7 +40,7 @@ class ModeSwitcher:
         once.
     initial : label or None, default=None
         The mode before the first sample; None takes the first sample's most likely mode.
-    period : float or None, default=None
+    period : float or None, default=0.03
         Seconds between two runs of the recogniser (rounded to the nearest whole number
         of samples, at least one); None runs it on every sample. In between,
         :meth:`update` takes ``None`` and the last recognition's decision holds, so
@@ -49,9 +49,13 @@ class ModeSwitcher:
         recognitions in a row: keep ``period`` at most half of ``dwell``, or a single
         wrong window can switch the head. :class:`StreamingPredictor` runs only the task
         heads on the samples in between (eager models, and ONNX artifacts when the
-        ``onnx`` package is installed; ``benchmarks/task_free_latency/`` measures what
-        it saves). Prosthesis intent recognisers commonly decide every few tens of
-        milliseconds while the joint is commanded at the full rate.
+        ``onnx`` package is installed). The default, 30 ms, is what keeps the median
+        streaming step of an ONNX artifact within 20 % of a fixed-task step (the
+        recogniser's graph operations cost about a third of that step at 100 Hz), and
+        it leaves the decisions nearly as at every sample
+        (``benchmarks/task_free_latency/`` and ``benchmarks/task_free/`` measure both).
+        Prosthesis intent recognisers commonly decide every few tens of milliseconds
+        while the joint is commanded at the full rate.
 
     Attributes
     ----------
@@ -74,7 +78,7 @@ class ModeSwitcher:
     """
 
     def __init__(self, labels, sample_rate, *, threshold=0.8, dwell=0.1, max_rate=None,
-                 initial=None, period=None):
+                 initial=None, period=0.03):
         self.labels = list(labels)
         if len(self.labels) < 1:
             raise ValueError("labels must name at least one mode.")
@@ -232,7 +236,7 @@ class ModeSwitcher:
 
 
 def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initial=None,
-                 period=None):
+                 period=0.03):
     """The batch equivalent of :class:`ModeSwitcher`: the active mode of every sample.
 
     Parameters
@@ -249,8 +253,8 @@ def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initia
         Seconds; see :class:`ModeSwitcher`.
     initial : label or None, default=None
         See :class:`ModeSwitcher`.
-    period : float or None, default=None
-        Seconds; see :class:`ModeSwitcher`. Only the rows of the samples the recogniser
+    period : float or None, default=0.03
+        Seconds; see :class:`ModeSwitcher` (None: every row). Only the rows of the samples the recogniser
         runs on are read (the first, then every ``period``), as in a stream.
 
     Returns
@@ -262,8 +266,13 @@ def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initia
     --------
     >>> import numpy as np
     >>> proba = np.array([[0.9, 0.1], [0.2, 0.8], [0.9, 0.1], [0.1, 0.9], [0.1, 0.9]])
+    >>> decide_modes(proba, ["walk", "stairs"], sample_rate=100, dwell=0.02,
+    ...              period=None).tolist()  # every row
+    ['walk', 'walk', 'walk', 'walk', 'stairs']
     >>> decide_modes(proba, ["walk", "stairs"], sample_rate=100, dwell=0.02).tolist()
     ['walk', 'walk', 'walk', 'walk', 'stairs']
+
+    By default only rows 0 and 3 are read (every 30 ms); row 3 holds for row 4.
     """
     switcher = ModeSwitcher(labels, sample_rate, threshold=threshold, dwell=dwell,
                             initial=initial, period=period)

@@ -199,14 +199,14 @@ def mode_metrics(true, decided, sample_rate, *, labels=None, steady_after=0.3):
 
 
 def task_free_evaluation(estimator, stream, sample_rate, *, order=None, repeats=1,
-                         threshold=0.8, dwell=0.1, shared_head=True):
+                         threshold=0.8, dwell=0.1, period=0.03, shared_head=True):
     """Learn a stream's tasks, then predict one stitched stream without being told the task.
 
     The estimator learns the tasks in order (``partial_fit``), then predicts the stitched
     held-out stream (:func:`stitch_stream`) four ways: the true task of every sample
     (``oracle``), the recogniser's decision per window (``auto``), decisions over time
-    through :func:`~skprospective.deploy.decide_modes` (``switched``: threshold and
-    dwell), and the heads blended by the recogniser's probabilities (``soft``). With
+    through :func:`~skprospective.deploy.decide_modes` (``switched``: threshold,
+    dwell and recognition period), and the heads blended by the recogniser's probabilities (``soft``). With
     ``shared_head`` a copy with ``head="shared"`` (needs no task at all) learns the same
     stream as the reference a task-free model must beat.
 
@@ -226,6 +226,9 @@ def task_free_evaluation(estimator, stream, sample_rate, *, order=None, repeats=
         See :class:`~skprospective.deploy.ModeSwitcher`.
     dwell : float, default=0.1
         Seconds; see :class:`~skprospective.deploy.ModeSwitcher`.
+    period : float or None, default=0.03
+        Seconds between two recognitions (None: every sample); see
+        :class:`~skprospective.deploy.ModeSwitcher`.
     shared_head : bool, default=True
         Also learn and score the shared-head reference.
 
@@ -258,7 +261,7 @@ def task_free_evaluation(estimator, stream, sample_rate, *, order=None, repeats=
     proba = model.predict_task_proba(X)
     per_window = np.array(model.tasks_, dtype=object)[proba.argmax(axis=1)]
     switched = decide_modes(proba, model.tasks_, sample_rate, threshold=threshold,
-                            dwell=dwell)
+                            dwell=dwell, period=period)
     predictions = {"oracle": model.predict(X, task=task),
                    "auto": model.predict(X, task=per_window),
                    "switched": model.predict(X, task=switched),

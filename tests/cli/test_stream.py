@@ -66,6 +66,12 @@ def test_register_adds_the_stream_subcommand(model_file):
                               "--lower", "-5", "--upper", "10", "--max-rate", "100"])
     assert args.rate == 200 and args.interface == "virtual" and args.watchdog == 0.1
     assert args.lower == -5.0 and callable(args.func)
+    assert args.mode_period == 0.03  # the switcher's default; 0: every sample
+    common = ["stream", "--model", "m", "--data", "d.npy", "--lower", "0", "--upper", "1",
+              "--max-rate", "1"]
+    assert parser.parse_args([*common, "--mode-period", "0"]).mode_period == 0.0
+    with pytest.raises(SystemExit):
+        parser.parse_args([*common, "--mode-period", "-0.05"])
     with pytest.raises(SystemExit):  # joint limits are mandatory
         parser.parse_args(["stream", "--model", "m", "--data", "d.npy"])
 
@@ -155,7 +161,7 @@ def test_stream_task_free_errors_are_one_line(knee_ankle_model, series, tmp_path
                  *common]) == 1
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "dwell" in err
-    assert main(["stream", "--model", str(model), "--task", "auto", "--mode-period", "0",
-                 *common]) == 1
+    assert main(["stream", "--model", str(model), "--task", "auto", "--mode-period", "-0.05",
+                 *common]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "period" in err
+    assert len(err.splitlines()) == 1 and "--mode-period: must be a positive number" in err

@@ -29,7 +29,8 @@ RUNS = st.lists(st.tuples(st.integers(0, 2), st.booleans(), st.integers(1, 12)),
 def test_switches_exactly_after_the_dwell_time_and_never_inside_it(runs, dwell_samples):
     proba = _proba(runs)
     rate = 100.0
-    modes = decide_modes(proba, LABELS, rate, threshold=0.8, dwell=dwell_samples / rate)
+    modes = decide_modes(proba, LABELS, rate, threshold=0.8, dwell=dwell_samples / rate,
+                         period=None)
     best = np.array(LABELS, dtype=object)[proba.argmax(axis=1)]
     sure = proba.max(axis=1) >= 0.8
     assert modes[0] == best[0]
@@ -51,14 +52,14 @@ def test_switches_exactly_after_the_dwell_time_and_never_inside_it(runs, dwell_s
 
 def test_an_uncertain_recogniser_holds_the_mode():
     proba = _proba([(0, True, 5), (1, False, 50), (2, False, 50)])
-    modes = decide_modes(proba, LABELS, 100, threshold=0.8, dwell=0.0)
+    modes = decide_modes(proba, LABELS, 100, threshold=0.8, dwell=0.0, period=None)
     assert set(modes) == {"walk"}
 
 
 def test_dwell_is_given_in_seconds():
     proba = _proba([(0, True, 10), (1, True, 30)])
-    at_100 = decide_modes(proba, LABELS, 100, dwell=0.1)
-    at_200 = decide_modes(proba, LABELS, 200, dwell=0.1)
+    at_100 = decide_modes(proba, LABELS, 100, dwell=0.1, period=None)
+    at_200 = decide_modes(proba, LABELS, 200, dwell=0.1, period=None)
     # 0.1 s is 10 samples at 100 Hz and 20 at 200 Hz: the switch comes on the last of them.
     assert list(at_100).index("stairs") == 10 + 10 - 1
     assert list(at_200).index("stairs") == 10 + 20 - 1
@@ -113,7 +114,8 @@ def test_a_period_holds_the_last_probabilities_in_between(runs, every, dwell_sam
     held = proba[(np.arange(len(proba)) // every) * every]
     kwargs = {"threshold": 0.8, "dwell": dwell_samples / rate}
     with_period = decide_modes(proba, LABELS, rate, period=every / rate, **kwargs)
-    assert list(with_period) == list(decide_modes(held, LABELS, rate, **kwargs))
+    assert list(with_period) == list(decide_modes(held, LABELS, rate, period=None,
+                                                  **kwargs))
     # Rows between two recognitions are never read.
     noisy = proba.copy()
     noisy[np.arange(len(proba)) % every != 0] = np.nan
@@ -129,7 +131,10 @@ def test_the_switcher_says_when_the_recogniser_is_due():
         due.append(switcher.due)
         switcher.update([1, 0, 0] if switcher.due else None)
     assert due == [i % 5 == 0 for i in range(12)]
-    assert ModeSwitcher(LABELS, 250).period_samples == 1
+    assert ModeSwitcher(LABELS, 250, period=None).period_samples == 1
+    # The default: 30 ms, whatever the rate.
+    assert [ModeSwitcher(LABELS, rate).period_samples for rate in (60, 100, 200, 20)] \
+        == [2, 3, 6, 1]
     # Rounded to the nearest sample (halves up), at least one.
     assert [ModeSwitcher(LABELS, 100, period=p).period_samples
             for p in (0.025, 0.035, 0.045, 0.001)] == [3, 4, 5, 1]

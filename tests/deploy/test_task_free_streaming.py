@@ -24,7 +24,8 @@ from tests.helpers import incremental
 
 RATE = 100.0
 #: Decisions over time used throughout: the batch reference (decide_modes) uses the same.
-SWITCHING = {"sample_rate": RATE, "threshold": 0.6, "dwell": 0.05}
+#: The recogniser on every sample (the default period is tested against its own).
+SWITCHING = {"sample_rate": RATE, "threshold": 0.6, "dwell": 0.05, "period": None}
 
 
 def two_modes():
@@ -224,6 +225,10 @@ def test_artifact_carries_the_recogniser_and_streams_task_free(modes_model, stit
     # Without a switcher the artifact's sampling rate builds the default one.
     default = StreamingPredictor.from_artifact(path, task="auto")
     assert default.switcher.sample_rate == RATE and default.switcher.labels == ["walk", "fast"]
+    # ...which recognises every 30 ms (3 samples here), as decide_modes by default.
+    assert default.switcher.period_samples == 3
+    assert streamed(default, stitched)[1] == list(decide_modes(
+        modes_model.predict_task_proba(stitched), modes_model.tasks_, RATE))
 
 
 def test_recogniser_choices_at_export(modes_model, ankle_model, tmp_path):
