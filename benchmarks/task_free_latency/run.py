@@ -11,12 +11,13 @@ Variants, interleaved in rounds (the order reversed every other round) so that l
 other processes hits them alike: ``StreamingPredictor.step`` with a fixed task on the
 artifact without recogniser (the baseline), the same on an artifact with a recogniser
 (the graph also computes the probabilities), and ``task="auto"`` on it (probabilities
-plus the ``ModeSwitcher`` decision and the switch smoothing), and ``task="auto"`` with
-the recogniser every 50 ms (``ModeSwitcher(period=0.05)``: the heads alone run on the
-steps in between); the same fixed-task and ``task="auto"`` steps on ``.pt2`` artifacts
-(the torch.export runtime, default recogniser); the eager estimator with a fixed task
-and with ``task="auto"``. Target (task-free issue): the recogniser adds at
-most 20 % to the median step.
+plus the ``ModeSwitcher`` decision and the switch smoothing) with the recogniser every
+30 ms (the default, ``ModeSwitcher(period=0.03)``: the heads alone run on the steps in
+between) and on every sample (``period=None``; for the default recogniser also every 20
+and 50 ms); the same fixed-task and ``task="auto"`` steps on ``.pt2`` artifacts (the
+torch.export runtime, default recogniser); the eager estimator with a fixed task and
+with ``task="auto"``. Target (task-free issue): the recogniser adds at most 20 % to the
+median step.
 
 Run: ``python benchmarks/task_free_latency/run.py`` (about 3 minutes; run it alone on the
 machine). Writes ``results.json`` and ``results.md`` beside this script.
@@ -41,8 +42,14 @@ TASKS = ["walking", "walking_toe_in", "walking_toe_out", "walking_trunk_sway",
 
 #: Recognisers measured, the default first; "summary/16": recognizer_window=16.
 KINDS = ("summary", "summary/16", "features")
-#: ModeSwitcher(period=) of the periodic variants: seconds between two recognitions.
-PERIOD = 0.05
+#: ModeSwitcher(period=) by default: seconds between two recognitions; None: every sample.
+PERIOD = 0.03
+#: The other recognition periods measured with the default recogniser (ONNX).
+OTHER_PERIODS = (0.02, 0.05)
+
+
+def _period_label(period):
+    return "every sample" if period is None else f"every {period * 1e3:.0f} ms"
 
 
 def fitted_model(kind):
@@ -66,21 +73,26 @@ def fitted_model(kind):
 
 def predictors(models, rate, folder):
     """The streaming variants: one artifact without recogniser (the baseline) and, per
-    recogniser kind, the artifact with it and the eager estimator. The regression is the
-    same for every kind (the recogniser trains from its own random stream)."""
+    recogniser kind, the artifact with it and the eager estimator, ``task="auto"`` with
+    the recogniser every :data:`PERIOD` (the default) and on every sample. The regression
+    is the same for every kind (the recogniser trains from its own random stream)."""
     from skprospective.deploy import StreamingPredictor, export_model
 
     first = models[KINDS[0]]
     without = Path(folder) / "without.onnx"
     export_model(first, without, sampling_rate=rate, recognizer=False)
     sizes = {"without recogniser": without.stat().st_size}
-    switching = {"sample_rate": rate, "max_rate": 600.0}
+
+    def switching(period):
+        return {"sample_rate": rate, "max_rate": 600.0, "period": period}
+
     variants = {
         "ONNX, fixed task, no recogniser in the graph": StreamingPredictor.from_artifact(
             without, task="walking"),
         "eager, fixed task": StreamingPredictor(first, task="walking"),
     }
-    # The torch.export runtime (a .pt2 artifact), default recogniser only.
+    # The torch.export runtime (a .pt2 artifact), default recogniser only: its one graph
+    # computes the probabilities on every step, so the period saves nothing there.
     for name, recognizer in (("without", False), ("summary", "auto")):
         path = Path(folder) / f"{name}.pt2"
         export_model(first, path, format="pt2", sampling_rate=rate, recognizer=recognizer)
@@ -88,24 +100,23 @@ def predictors(models, rate, folder):
             variants["pt2, fixed task, no recogniser in the graph"] = (
                 StreamingPredictor.from_artifact(path, task="walking"))
         else:
-            variants["pt2, task='auto', summary recogniser + switcher"] = (
-                StreamingPredictor.from_artifact(path, task="auto", switcher=switching))
+            variants[f"pt2, task='auto', summary recogniser {_period_label(PERIOD)}"] = (
+                StreamingPredictor.from_artifact(path, task="auto",
+                                                 switcher=switching(PERIOD)))
     for kind, est in models.items():
         path = Path(folder) / f"{kind.replace('/', '-')}.onnx"
         export_model(est, path, sampling_rate=rate)
         sizes[f"with {kind} recogniser"] = path.stat().st_size
         variants[f"ONNX, fixed task, {kind} recogniser in the graph"] = (
             StreamingPredictor.from_artifact(path, task="walking"))
-        variants[f"ONNX, task='auto', {kind} recogniser + switcher"] = (
-            StreamingPredictor.from_artifact(path, task="auto", switcher=switching))
-        variants[f"eager, task='auto', all heads + {kind} recogniser + switcher"] = (
-            StreamingPredictor(est, task="auto", switcher=switching))
-        if kind == "summary":  # the recogniser every PERIOD s, the heads alone in between
-            periodic = {**switching, "period": PERIOD}
-            variants[f"ONNX, task='auto', {kind} recogniser every {PERIOD * 1e3:.0f} ms"] = (
-                StreamingPredictor.from_artifact(path, task="auto", switcher=periodic))
-            variants[f"eager, task='auto', {kind} recogniser every {PERIOD * 1e3:.0f} ms"] = (
-                StreamingPredictor(est, task="auto", switcher=periodic))
+        periods = (PERIOD, None) + (OTHER_PERIODS if kind == KINDS[0] else ())
+        for period in periods:
+            variants[f"ONNX, task='auto', {kind} recogniser {_period_label(period)}"] = (
+                StreamingPredictor.from_artifact(path, task="auto",
+                                                 switcher=switching(period)))
+        for period in (PERIOD, None):
+            variants[f"eager, task='auto', {kind} recogniser {_period_label(period)}"] = (
+                StreamingPredictor(est, task="auto", switcher=switching(period)))
     return variants, sizes
 
 
@@ -182,12 +193,14 @@ def markdown(results):
               "same 50 samples within about a second of the others; this ratio is the one "
               "that repeats from run to run on this shared machine).",
               "", "Target: task-free streaming adds at most 20 % to the median step "
-              "(ratio ≤ 1.20 for `task='auto'`). With a recognition period "
-              f"(`ModeSwitcher(period={PERIOD})`) the recogniser runs on one step in "
+              "(ratio ≤ 1.20 for `task='auto'`). By default (`ModeSwitcher(period="
+              f"{PERIOD})`) the recogniser runs on one step in "
               + (f"{round(PERIOD * meta['rate'])} (OpenCap: {meta['rate']:g} Hz)"
                  if "rate" in meta else f"every {PERIOD:g} s")
-              + " and the heads alone on the others, so the median step is a heads-only "
-              "step; the mean and the p99 say what the recognition steps cost."]
+              + " and the heads alone on the others (for ONNX a second session of the same "
+              "file, pruned to the angles), so the median step is a heads-only step; the "
+              "mean and the p99 say what the recognition steps cost. `every sample`: the "
+              "recogniser on every step (`period=None`)."]
     return "\n".join(lines) + "\n"
 
 

@@ -146,50 +146,68 @@ class ModeSwitcher:
         mode : label
             The active mode after this sample.
         """
-        # Called once per control tick: plain Python floats, no temporary arrays.
+        # Called once per control tick: plain Python floats and the mode's index, no
+        # temporary arrays.
         self._switched = False
         self._tick += 1
         if proba is None:
             if self._held is None:
                 raise ValueError("update(None) holds the last probabilities, but there are "
                                  "none yet: pass the first sample's.")
-            label, top = self._held
+            index, top = self._held
         else:
-            proba = np.asarray(proba)
-            if proba.shape != self._shape:
-                proba = proba.ravel()
+            if type(proba) is not np.ndarray or proba.shape != self._shape:
+                proba = np.asarray(proba)
                 if proba.shape != self._shape:
-                    raise ValueError(f"Expected {len(self.labels)} probabilities, got shape "
-                                     f"{proba.shape}.")
+                    proba = proba.ravel()
+                    if proba.shape != self._shape:
+                        raise ValueError(f"Expected {len(self.labels)} probabilities, got "
+                                         f"shape {proba.shape}.")
             values = proba.tolist()
-            if math.isfinite(math.fsum(values)):
+            if math.isfinite(sum(values)):  # NaN or inf anywhere: no evidence
                 top = max(values)
-                label = self.labels[values.index(top)]  # the first of equal maxima, as argmax
+                index = values.index(top)  # the first of equal maxima, as argmax
             else:
-                label, top = _NO_EVIDENCE, None
-            self._held = (label, top)  # what the samples until the next recognition reuse
-        if label is _NO_EVIDENCE:
+                index, top = -1, None
+            self._held = (index, top)  # what the samples until the next recognition reuse
+        if index < 0:
             self._candidate, self._count = None, 0  # hold the mode
-            return self.mode
-        if self.mode is None:
-            self.mode = label
-            return self.mode
-        if label == self.mode or top < self.threshold:
+            return self._mode
+        if self._index is None:
+            self._index, self._mode = index, self.labels[index]
+            return self._mode
+        if index == self._index or top < self.threshold:
             self._candidate, self._count = None, 0
-            return self.mode
-        self._count = self._count + 1 if label == self._candidate else 1
-        self._candidate = label
+            return self._mode
+        self._count = self._count + 1 if index == self._candidate else 1
+        self._candidate = index
         if self._count >= self.dwell_samples:
-            self.mode = label
+            self._index, self._mode = index, self.labels[index]
             self._candidate, self._count = None, 0
             self.n_switches += 1
             self._switched = True
-        return self.mode
+        return self._mode
+
+    @property
+    def mode(self):
+        """The active mode (None before the first sample when ``initial`` is None)."""
+        return self._mode
+
+    @mode.setter
+    def mode(self, value):
+        if value is None:
+            self._index = self._mode = None
+            return
+        try:
+            self._index = self.labels.index(value)
+        except ValueError:
+            raise ValueError(f"mode {value!r} is not one of {self.labels}.") from None
+        self._mode = self.labels[self._index]
 
     @property
     def mode_index(self):
         """Position of ``mode`` in ``labels`` (None before the first sample)."""
-        return None if self.mode is None else self.labels.index(self.mode)
+        return self._index
 
     def step(self, proba, head_outputs):
         """Update the mode and return the command: the active head, the switch smoothed.
@@ -211,28 +229,35 @@ class ModeSwitcher:
             The active head's output plus what is left of the switch offset (a new
             float64 array).
         """
-        outputs = np.asarray(head_outputs)
+        mode, command = self._command(proba, head_outputs)
+        return mode, np.array(command, dtype=np.float64)
+
+    def _command(self, proba, head_outputs):
+        """:meth:`step`, the command a view of ``head_outputs`` while no switch offset is
+        left (what a streaming step reads at once, before the buffer changes)."""
+        outputs = head_outputs if type(head_outputs) is np.ndarray else np.asarray(head_outputs)
         if outputs.ndim == 1:
             outputs = outputs[:, None]
-        before = self.mode
+        before = self._index
         mode = self.update(proba)
         if mode is None:  # no finite probabilities yet: no head to command (NaN: hold)
             return None, np.full(outputs.shape[1], np.nan)
-        current = outputs[self.labels.index(mode)].astype(np.float64)
-        if self._switched and before is not None and self.max_rate is not None:
-            # Start from where the command was: the old head plus the old offset.
-            offset = outputs[self.labels.index(before)] - current
-            self._offset = offset if self._offset is None else offset + self._offset
-        elif self._switched:
-            self._offset = None
-        if self._offset is not None:
-            offset = self._offset
-            self._offset = np.sign(offset) * np.maximum(np.abs(offset) - self._max_step, 0)
-            if not self._offset.any():
-                self._offset = None
+        current = outputs[self._index]
+        if self._switched:
+            if before is not None and self.max_rate is not None:
+                # Start from where the command was: the old head plus the old offset.
+                offset = outputs[before].astype(np.float64) - current
+                self._offset = offset if self._offset is None else offset + self._offset
             else:
-                current += self._offset
-        return mode, current
+                self._offset = None
+        if self._offset is None:
+            return mode, current
+        offset = self._offset
+        self._offset = np.sign(offset) * np.maximum(np.abs(offset) - self._max_step, 0)
+        if not self._offset.any():
+            self._offset = None
+            return mode, current
+        return mode, current + self._offset
 
 
 def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initial=None,

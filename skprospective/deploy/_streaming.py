@@ -446,9 +446,9 @@ class StreamingPredictor:
                 heads, proba = self._all.run_all(self._head)
                 if due:  # a copy with a period: the runner's buffer may change in between
                     self._proba = proba if self.switcher.period_samples == 1 else proba.copy()
-                _, y = self.switcher.step(proba if due else None, heads)
+                _, y = self.switcher._command(proba if due else None, heads)
             else:  # between two runs of the recogniser: its last probabilities hold
-                _, y = self.switcher.step(None, self._heads.run_heads(self._head))
+                _, y = self.switcher._command(None, self._heads.run_heads(self._head))
         elif self._runner is not None:
             y = self._runner.run(self._head)  # a view of the runner's output buffer
         else:

@@ -209,7 +209,10 @@ def test_artifact_averages_the_members(fitted, three_tasks, tmp_path, fmt):
     auto = StreamingPredictor.from_artifact(path, task="auto")
     commands = np.array([auto.step(x) for x in X[rows]])
     proba = fitted.predict_task_proba(X[rows])
-    assert auto.confidence == pytest.approx(proba[-1, auto.mode_index], abs=1e-4)
+    # The confidence is the last recognition's (every 30 ms by default).
+    every = auto.switcher.period_samples
+    last = (len(proba) - 1) // every * every
+    assert auto.confidence == pytest.approx(proba[last, auto.mode_index], abs=1e-4)
     assert auto.mode == label
     np.testing.assert_allclose(commands[-20:], fitted.predict(X[rows], task=label)[-20:],
                                atol=1e-4)
