@@ -97,6 +97,21 @@ def test_bad_parameters_are_clear_errors(kwargs, match):
         ModeSwitcher(LABELS, **{"sample_rate": 100, **kwargs})
 
 
+def test_setting_the_mode_by_hand_checks_the_label_and_keeps_its_index():
+    switcher = ModeSwitcher(LABELS, 100)
+    switcher.mode = LABELS[2]
+    assert (switcher.mode, switcher.mode_index) == (LABELS[2], 2)
+    with pytest.raises(ValueError, match="not one of"):
+        switcher.mode = "swimming"
+    assert (switcher.mode, switcher.mode_index) == (LABELS[2], 2)  # left as it was
+    switcher.mode = None
+    assert switcher.mode_index is None
+    # A NaN or infinite probability anywhere is no evidence: the mode holds.
+    switcher.mode = LABELS[0]
+    for bad in ([np.inf, -np.inf, 0.0], [np.nan, 1.0, 0.0]):
+        assert switcher.update(bad) == LABELS[0]
+
+
 def test_wrong_number_of_probabilities_is_a_clear_error():
     with pytest.raises(ValueError, match="Expected 3 probabilities"):
         ModeSwitcher(LABELS, 100).update([0.5, 0.5])
