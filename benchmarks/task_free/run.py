@@ -2,15 +2,15 @@
 
 For each standard scenario (``skprospective.evaluation.BENCHMARKS``) a
 ``TaskIncrementalRegressor`` at its defaults (replay, summary recogniser) learns the tasks
-in order; the held-out end of every task (30 %) is stitched, twice over, into one
-continuous stream (``evaluation.stitch_stream``), and predicted four ways
+in order; the held-out end of every task (30 %) is stitched, twice over, into one continuous
+stream (``evaluation.stitch_stream``), and predicted four ways
 (``evaluation.task_free_evaluation``): with the true task (oracle), window by window from
-the recogniser (auto), with decisions over time (switched: probability >= 0.8 for a
-0.1 s dwell, recognised every 0.03 s: the defaults of ``deploy.decide_modes``), and with the heads blended by the probabilities
-(soft); a shared-head model (no task needed) learns the same stream as the reference.
-Reported per dataset, mean ± sd over seeds: balanced mode accuracy on steady-state samples
-(more than 0.3 s after a true change) and overall, mean switch delay after a true change,
-false switches per minute, and R² of each way of predicting.
+the recogniser (auto), with decisions over time (switched: probability >= 0.8 for a 0.1 s
+dwell, recognised every 0.03 s: the defaults of ``deploy.decide_modes``), and with the heads
+blended by the probabilities (soft); a shared-head model (no task needed) learns the same
+stream as the reference. Reported per dataset, mean ± sd over seeds: balanced mode accuracy
+on steady-state samples (more than 0.3 s after a true change) and overall, mean switch delay
+after a true change, false switches per minute, and R² of each way of predicting.
 
 Run: ``python benchmarks/task_free/run.py --seeds 5`` (``--datasets``, ``--data-dir``,
 ``--max-epochs`` for a quick check, ``--recognizer`` to compare the kinds, ``--jobs 2`` to
@@ -329,8 +329,7 @@ def sub_window_table(frame):
 def decision_table(frame):
     """Switched accuracy, delay, false switches and R² per decision setting and dataset."""
     rows = nested_rows(frame, "decisions",
-                       {"dataset": None, "recognizer": "features", "seed": None,
-                        "revision": None})
+                       {"dataset": None, "recognizer": "features", "seed": None})
     if not rows:
         return []
     table = pd.DataFrame(rows)

@@ -2,12 +2,12 @@
 Task-free inference: recognise the mode and switch heads over time
 ====================================================================
 
-A model that learned two locomotion modes one after the other predicts a stream in which
-the modes alternate, without being told which mode is which. Its mode recogniser gives a
-probability per window; :func:`~skprospective.deploy.decide_modes` turns them into
-switches (probability at least 0.8 for 0.1 s, the recogniser read every 30 ms), and each
-sample goes to the head of the mode in force. The figure shows the recognised mode over time, the switches, and the
-predicted angle beside the true one and the oracle (told the true mode).
+A model that learned two locomotion modes one after the other predicts a stream in which the
+modes alternate, without being told which mode is which. Its mode recogniser gives a
+probability per window; :func:`~skprospective.deploy.decide_modes` turns them into switches
+(probability at least 0.8 for 0.1 s, the recogniser read every 30 ms), and each sample goes
+to the head of the mode in force. The figure shows the recognised mode over time, the
+switches, and the predicted angle beside the true one and the oracle (told the true mode).
 """
 
 import matplotlib.pyplot as plt
@@ -69,8 +69,9 @@ plt.show()
 # %%
 # On the device the streaming predictor does the same, one sample at a time: every head
 # on the current window, the recogniser every 30 ms (one sample in three here), then the
-# switcher's decision (the same threshold, dwell and period). Its commands are the batch decisions' predictions, and each CAN
-# frame it sends carries ``predictor.mode`` and ``predictor.confidence``.
+# switcher's decision (the same threshold, dwell and period). Its commands are the batch
+# decisions' predictions, and each CAN frame it sends carries ``predictor.mode`` and
+# ``predictor.confidence``.
 from skprospective.deploy import StreamingPredictor  # noqa: E402
 
 device = StreamingPredictor(est, task="auto",

@@ -109,7 +109,8 @@ def run(args):
     torch.set_num_threads(args.threads)
     switcher = None
     if args.task == "auto":  # decisions over time at the loop's rate, no faster than the joint
-        switcher = {"sample_rate": args.rate, "max_rate": min(args.max_rate),
+        # One --max-rate is a float, several a list: the switch obeys the smallest.
+        switcher = {"sample_rate": args.rate, "max_rate": float(np.min(args.max_rate)),
                     "dwell": args.mode_dwell, "threshold": args.mode_threshold,
                     "period": args.mode_period or None}
     predictor = load_predictor(args.model, args.task, trace=args.trace, threads=args.threads,
@@ -403,9 +404,15 @@ def _positive_float(text):
 
 
 def _non_negative_float(text):
-    if text.strip() in ("0", "0.0"):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if value == 0:
         return 0.0
-    return _positive_float(text)
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be 0 or a positive number, got {text}")
+    return value
 
 
 def _names(text):

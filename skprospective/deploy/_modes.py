@@ -1,13 +1,11 @@
 """Mode decisions over time: dwell, hold while uncertain, and a rate-limited head switch."""
 
 import math
+import warnings
 
 import numpy as np
 
 __all__ = ["ModeSwitcher", "decide_modes"]
-
-#: The decision of a sample whose probabilities are not finite: hold the mode.
-_NO_EVIDENCE = object()
 
 
 class ModeSwitcher:
@@ -61,6 +59,7 @@ class ModeSwitcher:
     ----------
     mode : label or None
         The active mode (None before the first sample when ``initial`` is None).
+        Settable (a hand-over); a label not in ``labels`` is a ``ValueError``.
     n_switches : int
         Switches made since the last :meth:`reset`.
     period_samples : int
@@ -71,7 +70,7 @@ class ModeSwitcher:
     Examples
     --------
     >>> import numpy as np
-    >>> switcher = ModeSwitcher(["walk", "stairs"], sample_rate=100, dwell=0.03)
+    >>> switcher = ModeSwitcher(["walk", "stairs"], sample_rate=100, dwell=0.03, period=None)
     >>> proba = np.array([[0.9, 0.1]] * 2 + [[0.1, 0.9]] * 4)
     >>> [switcher.update(p) for p in proba]
     ['walk', 'walk', 'walk', 'walk', 'stairs', 'stairs']
@@ -105,6 +104,11 @@ class ModeSwitcher:
                                max(1, math.floor(period * self.sample_rate + 0.5)))
         # The sample that completes the dwell time switches (at least that one sample).
         self.dwell_samples = max(1, math.ceil(self.dwell * self.sample_rate - 1e-9))
+        if self.period_samples > 1 and self.dwell_samples > 1 \
+                and -(-self.dwell_samples // self.period_samples) < 2:
+            warnings.warn(f"dwell={dwell} s at period={period} s: a single recognition can "
+                          "switch the mode; keep period at most half of dwell.",
+                          UserWarning, stacklevel=2)
         self._shape = (len(self.labels),)
         self._max_step = None if max_rate is None else (
             np.asarray(max_rate, dtype=np.float64) / self.sample_rate)
@@ -254,7 +258,9 @@ class ModeSwitcher:
             return mode, current
         offset = self._offset
         self._offset = np.sign(offset) * np.maximum(np.abs(offset) - self._max_step, 0)
-        if not self._offset.any():
+        # A NaN or infinite head output at the switch would make the offset non-finite
+        # for ever (and every later command NaN): drop it, the new head commands alone.
+        if not (self._offset.any() and np.isfinite(self._offset).all()):
             self._offset = None
             return mode, current
         return mode, current + self._offset
@@ -279,8 +285,8 @@ def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initia
     initial : label or None, default=None
         See :class:`ModeSwitcher`.
     period : float or None, default=0.03
-        Seconds; see :class:`ModeSwitcher` (None: every row). Only the rows of the samples the recogniser
-        runs on are read (the first, then every ``period``), as in a stream.
+        Seconds; see :class:`ModeSwitcher` (None: every row). Only the rows of the samples
+        the recogniser runs on are read (the first, then every ``period``), as in a stream.
 
     Returns
     -------
@@ -294,10 +300,14 @@ def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initia
     >>> decide_modes(proba, ["walk", "stairs"], sample_rate=100, dwell=0.02,
     ...              period=None).tolist()  # every row
     ['walk', 'walk', 'walk', 'walk', 'stairs']
-    >>> decide_modes(proba, ["walk", "stairs"], sample_rate=100, dwell=0.02).tolist()
-    ['walk', 'walk', 'walk', 'walk', 'stairs']
 
-    By default only rows 0 and 3 are read (every 30 ms); row 3 holds for row 4.
+    The defaults: the recogniser read every 30 ms (rows 0, 3, 6, ...), a switch after
+    0.1 s (10 rows) of confident recognitions. Each row six times over: stairs from row
+    18 on, so the switch comes at row 27, the tenth of them.
+
+    >>> modes = decide_modes(np.repeat(proba, 6, axis=0), ["walk", "stairs"], sample_rate=100)
+    >>> int(np.flatnonzero(modes == "stairs")[0])
+    27
     """
     switcher = ModeSwitcher(labels, sample_rate, threshold=threshold, dwell=dwell,
                             initial=initial, period=period)

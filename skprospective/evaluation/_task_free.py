@@ -205,10 +205,10 @@ def task_free_evaluation(estimator, stream, sample_rate, *, order=None, repeats=
     The estimator learns the tasks in order (``partial_fit``), then predicts the stitched
     held-out stream (:func:`stitch_stream`) four ways: the true task of every sample
     (``oracle``), the recogniser's decision per window (``auto``), decisions over time
-    through :func:`~skprospective.deploy.decide_modes` (``switched``: threshold,
-    dwell and recognition period), and the heads blended by the recogniser's probabilities (``soft``). With
-    ``shared_head`` a copy with ``head="shared"`` (needs no task at all) learns the same
-    stream as the reference a task-free model must beat.
+    through :func:`~skprospective.deploy.decide_modes` (``switched``: threshold, dwell and
+    recognition period), and the heads blended by the recogniser's probabilities (``soft``).
+    With ``shared_head`` a copy with ``head="shared"`` (needs no task at all) learns the
+    same stream as the reference a task-free model must beat.
 
     Parameters
     ----------

@@ -122,7 +122,7 @@ def test_trace_still_works_with_a_deprecation_warning(model_file, series, channe
     assert len(err) == 1 and err[0].startswith("skprospective: warning: --trace is deprecated")
 
 
-@pytest.mark.parametrize("which, period", [("model", None), ("artifact", None),
+@pytest.mark.parametrize("which, period", [("model", "0"), ("artifact", "0"),
                                            ("model", "0.01"), ("artifact", "0.01")])
 def test_stream_task_free_sends_the_recognised_mode(model_file, artifact_file, series,
                                                     channel, tmp_path, capsys, which,
@@ -164,4 +164,32 @@ def test_stream_task_free_errors_are_one_line(knee_ankle_model, series, tmp_path
     assert main(["stream", "--model", str(model), "--task", "auto", "--mode-period", "-0.05",
                  *common]) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "--mode-period: must be a positive number" in err
+    assert len(err.splitlines()) == 1 and "--mode-period: must be 0 or a positive number" in err
+
+
+def test_stream_task_free_with_one_joint_and_one_max_rate(tmp_path, capsys):
+    """One ``--max-rate`` value is a float, not a list: the switch still takes it."""
+    from tests.deploy.test_task_free_streaming import two_modes
+    from tests.helpers import incremental
+
+    (X_walk, y_walk), (X_fast, y_fast) = two_modes()
+    est = incremental(recognizer_epochs=5)
+    # The knee only: one output, one joint.
+    est.partial_fit(X_walk[:300], np.asarray(y_walk)[:300, 0], task="walk")
+    est.partial_fit(X_fast[:300], np.asarray(y_fast)[:300, 0], task="fast")
+    save_model(est, tmp_path / "one.skp")
+    np.save(tmp_path / "x.npy", np.vstack([X_walk[300:340], X_fast[300:340]]))
+    argv = ["stream", "--model", str(tmp_path / "one.skp"), "--data", str(tmp_path / "x.npy"),
+            "--task", "auto", "--lower", "-90", "--upper", "90", "--max-rate", "400",
+            "--signals", "KneeAngle", "--rate", "500", "--duration", "0.1"]
+    assert main(argv) == 0, capsys.readouterr().err
+
+
+@pytest.mark.parametrize("text, expected", [("0", 0.0), ("0.00", 0.0), ("0e0", 0.0),
+                                            ("-0", 0.0), ("0.05", 0.05)])
+def test_mode_period_reads_every_spelling_of_zero(text, expected):
+    parser = argparse.ArgumentParser(prog="skprospective")
+    register(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(["stream", "--model", "m", "--data", "d.npy", "--lower", "0",
+                              "--upper", "1", "--max-rate", "1", "--mode-period", text])
+    assert args.mode_period == expected

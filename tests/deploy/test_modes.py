@@ -1,5 +1,7 @@
 """Mode decisions over time: dwell, hold while uncertain, rate-limited head switches."""
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -110,6 +112,26 @@ def test_setting_the_mode_by_hand_checks_the_label_and_keeps_its_index():
     switcher.mode = LABELS[0]
     for bad in ([np.inf, -np.inf, 0.0], [np.nan, 1.0, 0.0]):
         assert switcher.update(bad) == LABELS[0]
+
+
+def test_a_non_finite_head_at_a_switch_does_not_stick():
+    """A NaN (or inf) head output at the switch leaves no offset behind: the next command
+    is the new head's again, not NaN for ever."""
+    for bad in (np.nan, np.inf):
+        switcher = ModeSwitcher(["a", "b"], 100, dwell=0.0, max_rate=100.0, period=None)
+        switcher.step([1.0, 0.0], [bad, 0.0])
+        _, command = switcher.step([0.0, 1.0], [bad, 5.0])  # the switch to b
+        _, command = switcher.step([0.0, 1.0], [0.0, 5.0])
+        assert np.all(np.isfinite(command)) and command[0] == pytest.approx(5.0)
+
+
+def test_too_long_a_period_for_the_dwell_warns():
+    with pytest.warns(UserWarning, match="single recognition"):
+        ModeSwitcher(LABELS, 100, dwell=0.05, period=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ModeSwitcher(LABELS, 100)  # the defaults: 4 recognitions
+        ModeSwitcher(LABELS, 100, dwell=0.0)  # a switch on the first confident one
 
 
 def test_wrong_number_of_probabilities_is_a_clear_error():
