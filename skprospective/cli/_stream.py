@@ -394,24 +394,24 @@ def _positive_int(text):
 
 
 def _positive_float(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return value
+    return _number(text, zero=False)
 
 
 def _non_negative_float(text):
+    return _number(text, zero=True)
+
+
+def _number(text, zero):
+    """A finite positive number (or 0 with ``zero``), for argparse."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if value == 0:
+    if zero and value == 0:
         return 0.0
     if not 0 < value < float("inf"):
-        raise argparse.ArgumentTypeError(f"must be 0 or a positive number, got {text}")
+        raise argparse.ArgumentTypeError(
+            f"must be {'0 or ' if zero else ''}a positive number, got {text}")
     return value
 
 

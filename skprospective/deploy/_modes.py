@@ -127,7 +127,7 @@ class ModeSwitcher:
         self._count = 0
         self._offset = None  # the switch offset, only while it is non-zero
         self._switched = False
-        self._held = None  # the last recognition's (most likely label, its probability)
+        self._held = None  # the last recognition's (most likely mode's index, its probability)
         self._tick = 0  # samples since the reset
         return self
 
@@ -248,22 +248,28 @@ class ModeSwitcher:
             return None, np.full(outputs.shape[1], np.nan)
         current = outputs[self._index]
         if self._switched:
-            if before is not None and self.max_rate is not None:
-                # Start from where the command was: the old head plus the old offset.
-                offset = outputs[before].astype(np.float64) - current
-                self._offset = offset if self._offset is None else offset + self._offset
-            else:
-                self._offset = None
+            self._offset = self._switch_offset(outputs[before] if before is not None
+                                               else None, current)
         if self._offset is None:
             return mode, current
         offset = self._offset
         self._offset = np.sign(offset) * np.maximum(np.abs(offset) - self._max_step, 0)
-        # A NaN or infinite head output at the switch would make the offset non-finite
-        # for ever (and every later command NaN): drop it, the new head commands alone.
-        if not (self._offset.any() and np.isfinite(self._offset).all()):
+        if not self._offset.any():
             self._offset = None
             return mode, current
         return mode, current + self._offset
+
+    def _switch_offset(self, old_head, current):
+        """The offset a switch starts from: where the command was (the old head plus what
+        was left of the last offset) minus the new head; None without ``max_rate``, or when
+        it is not finite (a NaN or infinite head output would otherwise make every later
+        command NaN: the new head commands alone)."""
+        if old_head is None or self.max_rate is None:
+            return None
+        offset = old_head.astype(np.float64) - current
+        if self._offset is not None:
+            offset = offset + self._offset
+        return offset if np.isfinite(offset).all() else None
 
 
 def decide_modes(proba, labels, sample_rate, *, threshold=0.8, dwell=0.1, initial=None,
